@@ -1,0 +1,166 @@
+"""Scenario files (TOML): one loader, one key checker, shared by every command.
+
+A scenario is a TOML document::
+
+    kind = "simulate"            # or "sweep", "size", "optimise"
+    description = "one line shown by `jetocp list`"
+    preset = "thesis"            # or "default"
+    [params.jetpack]             # any parameter override, same keys as --set
+    m_dry = 90
+    [simulation]                 # kind-specific tables, checked by their own modules
+
+Unknown keys anywhere are errors naming the key, its table and the closest valid key.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+from .errors import InputError
+from .params import Parameters, preset as _preset
+
+__all__ = ["Scenario", "load_scenario", "check_keys", "get_number", "scenario_dirs",
+           "bundled_scenarios", "KINDS"]
+
+KINDS = ("simulate", "sweep", "size", "optimise", "batch")
+_TOP_KEYS = {"kind", "description", "preset", "params"}
+
+
+@dataclass
+class Scenario:
+    """A loaded scenario: its kind, resolved parameters and the kind-specific tables."""
+
+    path: Path | None
+    kind: str
+    description: str
+    params: Parameters
+    tables: dict[str, Any] = field(default_factory=dict)
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.path.stem if self.path else "scenario"
+
+
+def closest(key: str, valid: Iterable[str]) -> str:
+    m = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
+    return f"; did you mean '{m[0]}'?" if m else ""
+
+
+def check_keys(table: Mapping[str, Any], allowed: Iterable[str], where: str) -> None:
+    """Raise InputError for the first key of ``table`` not in ``allowed`` (with a suggestion)."""
+    allowed = list(allowed)
+    for k in table:
+        if k not in allowed:
+            raise InputError(f"{where}: unknown key '{k}'{closest(k, allowed)} "
+                             f"(allowed: {', '.join(sorted(allowed))})")
+
+
+def require(table: Mapping[str, Any], key: str, where: str) -> Any:
+    if key not in table:
+        raise InputError(f"{where}: missing required key '{key}'")
+    return table[key]
+
+
+def get_number(table: Mapping[str, Any], key: str, where: str, default: float | None = None, *,
+               lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False,
+               integer: bool = False, unit: str = "") -> float:
+    """A finite number from a table, range-checked, with a message naming table, key and range."""
+    if key not in table:
+        if default is None:
+            raise InputError(f"{where}: missing required key '{key}'")
+        return default
+    v = table[key]
+    kind = "an integer" if integer else "a number"
+    rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}] {unit}".rstrip()
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise InputError(f"{where}.{key} = {v!r}: wrong type, expected {kind} in {rng}")
+    if not math.isfinite(v):
+        raise InputError(f"{where}.{key} = {v!r}: not finite, expected {kind} in {rng}")
+    if integer and v != int(v):
+        raise InputError(f"{where}.{key} = {v!r}: not an integer, expected {kind} in {rng}")
+    if v < lo or v > hi or (lo_open and v == lo):
+        raise InputError(f"{where}.{key} = {v!r}: out of range, expected {kind} in {rng}")
+    return int(v) if integer else float(v)
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a TOML file; a missing file or a syntax error is an InputError naming the line."""
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"scenario file '{path}': not found")
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise InputError(f"scenario file '{path}': not UTF-8 text") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"scenario file '{path}': malformed TOML: {exc}") from None
+
+
+def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[str] | None = None,
+                  *, expect: str | Iterable[str] | None = None,
+                  tables: Mapping[str, Iterable[str]] | None = None) -> Scenario:
+    """Load a scenario from a path or a dict and apply ``--set`` overrides.
+
+    ``expect``: the kind(s) the caller runs. ``tables``: the kind-specific tables the caller
+    accepts (name -> allowed keys, or None to let the caller check the keys itself).
+    """
+    if isinstance(source, Mapping):
+        doc, path = dict(source), None
+    else:
+        doc, path = load_toml(source), Path(source)
+    where = str(path) if path else "scenario"
+    allowed_top = set(_TOP_KEYS) | set(tables or {})
+    check_keys(doc, allowed_top, where)
+    kind = doc.get("kind", "simulate")
+    if kind not in KINDS:
+        raise InputError(f"{where}: kind = {kind!r}: expected one of {', '.join(KINDS)}")
+    if expect is not None:
+        kinds = (expect,) if isinstance(expect, str) else tuple(expect)
+        if kind not in kinds:
+            raise InputError(f"{where}: kind = {kind!r} cannot be used here, expected "
+                             f"{' or '.join(repr(k) for k in kinds)}")
+    desc = doc.get("description", "")
+    if not isinstance(desc, str):
+        raise InputError(f"{where}.description: expected a string")
+    pname = doc.get("preset", "default")
+    if not isinstance(pname, str):
+        raise InputError(f"{where}.preset = {pname!r}: expected 'thesis' or 'default'")
+    params = _preset(pname)
+    raw_params = doc.get("params", {})
+    if not isinstance(raw_params, Mapping):
+        raise InputError(f"{where}.params: expected a table of sections")
+    params = params.override(raw_params, name=pname)
+    if overrides:
+        params = params.override(list(overrides), name=pname)
+    kind_tables = {k: doc[k] for k in (tables or {}) if k in doc}
+    for k, keys in (tables or {}).items():
+        if k in doc:
+            if not isinstance(doc[k], Mapping):
+                raise InputError(f"{where}.{k}: expected a table")
+            if keys is not None:
+                check_keys(doc[k], keys, f"{where} [{k}]")
+    return Scenario(path=path, kind=kind, description=desc, params=params, tables=kind_tables,
+                    raw=doc)
+
+
+def scenario_dirs() -> list[Path]:
+    """Where bundled scenarios live: the repository's scenarios/ and ./scenarios."""
+    here = Path(__file__).resolve().parent.parent / "scenarios"
+    dirs = [here]
+    cwd = Path.cwd() / "scenarios"
+    if cwd.resolve() != here.resolve():
+        dirs.append(cwd)
+    return [d for d in dirs if d.is_dir()]
+
+
+def bundled_scenarios() -> list[Path]:
+    seen: dict[str, Path] = {}
+    for d in scenario_dirs():
+        for p in sorted(d.glob("*.toml")):
+            seen.setdefault(p.name, p)
+    return sorted(seen.values(), key=lambda p: p.name)
