@@ -21,9 +21,9 @@ from .params import SECTIONS, Conventions, Parameters, numeric_names
 
 __all__ = ["ModelSet", "models", "FRICTION_CORRELATIONS", "SPEED_EPS"]
 
-# Smooth |v| = sqrt(v.v + eps^2): keeps Jacobians finite at hover (v = 0). The bias is
-# eps^2/(2|v|): 3e-14 m/s at 15 m/s, far below every tolerance we test.
-SPEED_EPS = 1e-6
+# Smooth |v| = sqrt(v.v + eps^2): keeps Jacobians finite at hover (v = 0). The bias is at most
+# eps (1e-8 m/s at hover, ~2e-10 relative in the hover flow) and eps^2/(2|v|) when moving.
+SPEED_EPS = 1e-8
 
 FRICTION_CORRELATIONS = ("laminar", "blasius", "swamee_jain", "haaland", "colebrook")
 
@@ -155,13 +155,17 @@ class ModelSet:
     jetpack_1d: ca.Function
     jetpack_2d: ca.Function
     jetpack_3d: ca.Function
+    jetpack_1d_free: ca.Function
+    jetpack_2d_free: ca.Function
+    jetpack_3d_free: ca.Function
     auv_1d: ca.Function
     auv_2d: ca.Function
     auv_3d: ca.Function
 
     def dynamics(self, name: str) -> ca.Function:
-        """A right-hand side by name ('jetpack_1d', ..., 'auv_3d')."""
-        if name not in STATE_NAMES:
+        """A right-hand side by name ('jetpack_1d', ..., 'auv_3d'; 'jetpack_<n>d_free' is the
+        free-flight RHS without the water surface, for optimisation with z >= 0 as a constraint)."""
+        if name.removesuffix("_free") not in STATE_NAMES:
             raise KeyError(f"unknown model '{name}': expected one of {', '.join(STATE_NAMES)}")
         return getattr(self, name)
 
@@ -188,7 +192,7 @@ UNITS: dict[str, str] = {
 }
 
 
-def _jetpack(dim: int, P: _PV, conv: Conventions) -> ca.Function:
+def _jetpack(dim: int, P: _PV, conv: Conventions, surface: bool = True) -> ca.Function:
     sx = ca.SX.sym
     x = sx("x", len(STATE_NAMES[f"jetpack_{dim}d"]))
     u = sx("u", dim)
@@ -200,7 +204,7 @@ def _jetpack(dim: int, P: _PV, conv: Conventions) -> ca.Function:
         m = _mass(z, P, conv)
         F, FT, vj = _jet_force(mdot, [vz], [1], P, conv, one_d=True)
         Fd = [ca.SX(0)]
-        dz, dvz = _surface(z, vz, (F[0] - m * g) / m)
+        dz, dvz = _surface(z, vz, (F[0] - m * g) / m) if surface else (vz, (F[0] - m * g) / m)
         xdot = ca.vertcat(dz, dvz)
         acc = ca.vertcat(dvz)
     else:
@@ -225,11 +229,11 @@ def _jetpack(dim: int, P: _PV, conv: Conventions) -> ca.Function:
             Fd = [k * vxy * vx, k * vxy * vy] if signed else \
                  [k * vxy ** 2 * ca.cos(psi), k * vxy ** 2 * ca.sin(psi)]
         ah = [(Fi - Di) / m for Fi, Di in zip(F[:-1], Fd)]
-        dz, dvz = _surface(z, vz, (F[-1] - m * g) / m)
+        dz, dvz = _surface(z, vz, (F[-1] - m * g) / m) if surface else (vz, (F[-1] - m * g) / m)
         # On the surface the horizontal motion is not held: the pilot can skim along the water.
         xdot = ca.vertcat(*vel[:-1], dz, *ah, dvz)
         acc = ca.vertcat(*ah, dvz)
-    name = f"jetpack_{dim}d"
+    name = f"jetpack_{dim}d" + ("" if surface else "_free")
     return ca.Function(name, [x, u, P.p],
                        [xdot, FT, m, ca.vertcat(*Fd), vj, ca.vertcat(*F), acc],
                        ["x", "u", "p"], ["xdot", "F_T", "m", "F_D", "vj", "F_jet", "acc"])
@@ -322,6 +326,8 @@ def _build(conv: Conventions) -> ModelSet:
         hydraulics=_hydraulics(P, conv),
         jetpack_1d=_jetpack(1, P, conv), jetpack_2d=_jetpack(2, P, conv),
         jetpack_3d=_jetpack(3, P, conv),
+        jetpack_1d_free=_jetpack(1, P, conv, False), jetpack_2d_free=_jetpack(2, P, conv, False),
+        jetpack_3d_free=_jetpack(3, P, conv, False),
         auv_1d=_auv(1, P, conv), auv_2d=_auv(2, P, conv), auv_3d=_auv(3, P, conv),
     )
 
