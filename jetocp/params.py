@@ -193,10 +193,11 @@ class Conventions(_Section):
         "'signed': drag ~ v|v| opposes motion; 'thesis': v^2 as printed (wrong for v < 0)",
         ref="Eq 6.5")
     ram_drag: Literal["speed", "vector"] = _choice(
-        "vector", ("speed", "vector"),
+        "speed", ("speed", "vector"),
         "momentum of the incoming water: 'speed': F_T = mdot (vj - |v|) along the thrust axis "
         "(1D: vj - v_z), as the dissertation; 'vector': mdot vj along the axis minus mdot v "
-        "along the velocity", ref="Eq 3.10, 3.71, 3.121")
+        "along the velocity (water taken in at rest, ram drag opposing motion)",
+        ref="Eq 3.10, 3.71, 3.121")
     propeller: Literal["eq4_10", "momentum"] = _choice(
         "momentum", ("eq4_10", "momentum"),
         "AUV thrust from propeller flow: 'eq4_10': mdot_p (mdot_p/(rho A_p) - v) (reproduces "
@@ -366,7 +367,8 @@ def thesis() -> Parameters:
 def default() -> Parameters:
     """The physically consistent default: total exit area n·πD2²/4 for thrust and hydraulics,
     Colebrook friction at 0.07 mm roughness, hose-averaged drag at the current altitude, drag
-    opposing motion, vector ram drag, actuator-disc propeller."""
+    opposing motion, actuator-disc propeller, heave drag on the AUV and its volume from its
+    2 m × Ø0.3 m hull. The ram-drag form stays the dissertation's (see docs/differences.md)."""
     return Parameters(name="default")
 
 
