@@ -61,6 +61,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except JetocpError as exc:
         print(f"jetocp: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except BrokenPipeError:  # output piped into `head` etc.
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("jetocp: interrupted", file=sys.stderr)
         return 130

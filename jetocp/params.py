@@ -51,7 +51,8 @@ def _range_text(md: Mapping[str, Any]) -> str:
     lo = ("(" if md["lo_open"] else "[") + f"{md['lo']:g}"
     hi = f"{md['hi']:g}" + (")" if md["hi_open"] else "]")
     kind = "an integer" if md["kind"] == "int" else "a number"
-    return f"{kind} in {lo}, {hi} {md['unit']}".rstrip()
+    unit = "" if md["unit"] == "-" else md["unit"]
+    return f"{kind} in {lo}, {hi} {unit}".rstrip()
 
 
 class _Section:

@@ -59,7 +59,7 @@ def altitude_from_flow(params: Parameters, mdot: float) -> float:
     """Hover altitude of a constant flow [m], Eq 3.17; negative means the flow cannot lift off."""
     A1, A_T, _, _, rho = _prims(params, 0.0)
     g, j = params.env.g, params.jetpack
-    return (mdot ** 2 - rho * g * A_T * j.m_dry) / (j.kappa * rho * g * A1 * A_T)
+    return (mdot ** 2 - rho * g * A_T * j.m_dry) / (j.kappa * rho ** 2 * g * A1 * A_T)
 
 
 def first_order_climb(params: Parameters, mdot: float, t: float) -> tuple[float, float]:
@@ -216,9 +216,10 @@ def equilibrium_hover(params: Parameters, z: float, dim: int = 1) -> float:
     return float(_newton(res, mdot, [40.0], f"hover equilibrium at z = {z} m")[0])
 
 
-def equilibrium_cruise(params: Parameters, z: float, v: float, dim: int = 2
-                       ) -> tuple[float, float]:
-    """(ṁ, α) solving the free-flight RHS = 0 in level flight at speed v (dim 2 or 3)."""
+def equilibrium_cruise(params: Parameters, z: float, v: float, dim: int = 2,
+                       guess: tuple[float, float] | None = None) -> tuple[float, float]:
+    """(ṁ, α) solving the free-flight RHS = 0 in level flight at speed v (dim 2 or 3).
+    ``guess`` (ṁ, α) starts Newton; by default 1.2× the hover flow and 0.1 rad."""
     M, p = models(params), params.vector()
     f = M.dynamics(f"jetpack_{dim}d_free")
     w = ca.SX.sym("w", 2)  # (mdot, alpha)
@@ -229,17 +230,19 @@ def equilibrium_cruise(params: Parameters, z: float, v: float, dim: int = 2
         xdot = f(ca.DM([0, 0, z, v * math.cos(psi), v * math.sin(psi), 0]),
                  ca.vertcat(w[0], w[1], psi), p)[0]
         acc = ca.vertcat(xdot[3] * math.cos(psi) + xdot[4] * math.sin(psi), xdot[5])
-    sol = _newton(acc, w, [60.0, 0.05], f"cruise equilibrium at {v} m/s")
+    start = list(guess) if guess else [1.2 * hover_mdot(params, z), 0.1]
+    sol = _newton(acc, w, start, f"cruise equilibrium at {v} m/s")
     return float(sol[0]), float(sol[1])
 
 
-def equilibrium_auv(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.0
+def equilibrium_auv(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.0,
+                    guess: tuple[float, float, float] | None = None
                     ) -> tuple[float, float, float]:
-    """(ṁ_p, δr, δd) solving the AUV 3D RHS = 0 at a constant velocity."""
+    """(ṁ_p, δr, δd) solving the AUV 3D RHS = 0 at a constant velocity (Newton from ``guess``)."""
     M, p = models(params), params.vector()
     w = ca.SX.sym("w", 3)
     acc = M.auv_3d(ca.DM([0, 0, 0, v_x, v_y, v_z]), w, p)[0][3:6]
-    sol = _newton(acc, w, [200.0, 0.0, 0.0], f"AUV equilibrium at ({v_x}, {v_y}, {v_z}) m/s")
+    sol = _newton(acc, w, list(guess) if guess else [200.0, 0.0, 0.0], f"AUV equilibrium at ({v_x}, {v_y}, {v_z}) m/s")
     return float(sol[0]), float(sol[1]), float(sol[2])
 
 
