@@ -44,8 +44,8 @@ def resolved(path: Path, overrides: list[str]) -> dict[str, Any]:
     doc = load_toml(path)
     kind = doc.get("kind", "simulate")
     modname = KIND_MODULE.get(kind)
-    tables: dict[str, Any] = {k: v for k, v in doc.items()
-                              if k not in ("kind", "description", "preset", "params")}
+    tables: dict[str, Any] = {k: v for k, v in doc.items() if isinstance(v, dict)
+                              and k not in ("kind", "description", "preset", "params")}
     params = None
     if modname is not None:
         try:

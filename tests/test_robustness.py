@@ -1,0 +1,155 @@
+"""A table-driven catalogue of bad inputs across all commands.
+
+Each case: the command line (``{d}`` is a temporary folder holding the case's files), the files,
+the exit code, and words the one-line message must contain. Every case also asserts that no
+traceback reaches the user. The count is printed at the end of the test run (conftest.py).
+"""
+from __future__ import annotations
+
+import os
+import stat
+import subprocess
+import sys
+from dataclasses import dataclass, field
+
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from jetocp.cli import main
+from jetocp.errors import InputError
+from jetocp.scenario import load_scenario
+
+
+@dataclass
+class Case:
+    id: str
+    argv: list[str]
+    words: list[str]
+    code: int = 2
+    files: dict[str, str] = field(default_factory=dict)
+
+
+GOOD_SIM = 'kind = "simulate"\npreset = "thesis"\n'
+
+CASES: list[Case] = [
+    # --- parameters through --set (steady) --------------------------------------------------
+    Case("negative D1", ["steady", "--set", "jetpack.D1=-0.1"], ["jetpack.D1", "-0.1", "(0, 1] m"]),
+    Case("zero D2", ["steady", "--set", "jetpack.D2=0"], ["jetpack.D2", "(0, 1] m"]),
+    Case("D2 >= D1", ["steady", "--set", "jetpack.D2=0.1"], ["jetpack.D2", "jetpack.D1"]),
+    Case("D2 > D1 thesis", ["steady", "--preset", "thesis", "--set", "jetpack.D1=0.04"], ["jetpack.D2", "jetpack.D1"]),
+    Case("kappa low", ["steady", "--set", "jetpack.kappa=0.5"], ["jetpack.kappa", "0.5", "[1, 1.3]"]),
+    Case("kappa high", ["steady", "--set", "jetpack.kappa=1.35"], ["jetpack.kappa", "1.35", "[1, 1.3]"]),
+    Case("NaN mass", ["steady", "--set", "jetpack.m_dry=nan"], ["jetpack.m_dry", "nan", "finite"]),
+    Case("inf gravity", ["steady", "--set", "env.g=inf"], ["env.g", "inf", "finite"]),
+    Case("-inf length", ["steady", "--set", "hydraulics.L=-inf"], ["hydraulics.L", "finite"]),
+    Case("unknown key", ["steady", "--set", "jetpack.mass=80"], ["jetpack.mass", "unknown parameter"]),
+    Case("typo key suggests", ["steady", "--set", "jetpack.kapa=1.1"], ["jetpack.kapa", "jetpack.kappa"]),
+    Case("unknown section", ["steady", "--set", "pilot.m_dry=80"], ["pilot.m_dry"]),
+    Case("no section", ["steady", "--set", "m_dry=80"], ["m_dry", "section.field"]),
+    Case("no equals", ["steady", "--set", "jetpack.m_dry"], ["jetpack.m_dry", "section.field=value"]),
+    Case("wrong type string", ["steady", "--set", "jetpack.m_dry=heavy"], ["jetpack.m_dry", "heavy", "wrong type"]),
+    Case("wrong type bool", ["steady", "--set", "jetpack.m_dry=true"], ["jetpack.m_dry", "wrong type"]),
+    Case("wrong type list", ["steady", "--set", "jetpack.m_dry=[1,2]"], ["jetpack.m_dry", "wrong type"]),
+    Case("non-integer nozzles", ["steady", "--set", "jetpack.n_nozzles=1.5"], ["jetpack.n_nozzles", "integer"]),
+    Case("too many nozzles", ["steady", "--set", "jetpack.n_nozzles=20"], ["jetpack.n_nozzles", "[1, 8]"]),
+    Case("bad choice", ["steady", "--set", "model.friction=moody"], ["model.friction", "moody", "colebrook"]),
+    Case("bad flag", ["steady", "--set", "model.intake_velocity_head=yes"], ["model.intake_velocity_head", "true or false"]),
+    Case("efficiency > 1", ["steady", "--set", "hydraulics.eta=1.2"], ["hydraulics.eta", "1.2", "(0, 1]"]),
+    Case("efficiency 0", ["steady", "--set", "hydraulics.eta=0"], ["hydraulics.eta", "(0, 1]"]),
+    Case("alpha_max 90 deg", ["steady", "--set", "jetpack.alpha_max_deg=90"], ["jetpack.alpha_max", "rad"]),
+    Case("degrees of a non-angle", ["steady", "--set", "jetpack.m_dry_deg=3"], ["jetpack.m_dry_deg", "unknown"]),
+    Case("table areas other size", ["steady", "--set", "model.areas=table_6_1", "--set", "jetpack.D1=0.12"], ["table_6_1", "D1"]),
+    Case("negative altitude", ["steady", "--altitude", "-1"], ["--altitude", "-1"]),
+    Case("NaN altitude", ["steady", "--altitude", "nan"], ["--altitude", "nan"]),
+    Case("negative speed", ["steady", "--speed", "-5"], ["--speed", "-5"]),
+    Case("non-number altitude", ["steady", "--altitude", "ten"], ["--altitude", "ten"]),
+    Case("unknown preset", ["steady", "--preset", "matlab"], ["matlab", "thesis", "default"]),
+    Case("unknown command", ["fly"], ["fly"]),
+    # --- scenario files (show resolves through the same loader every command uses) -------------
+    Case("missing file", ["show", "{d}/nope.toml"], ["nope.toml", "not found"]),
+    Case("malformed TOML", ["show", "{d}/s.toml"], ["s.toml", "malformed TOML", "line 2"],
+         files={"s.toml": 'kind = "simulate"\npreset = = "thesis"\n'}),
+    Case("binary file", ["show", "{d}/s.toml"], ["s.toml", "UTF-8"], files={"s.toml": "\udcff"}),
+    Case("unknown top key", ["show", "{d}/s.toml"], ["presett", "did you mean 'preset'"],
+         files={"s.toml": 'kind = "simulate"\npresett = "thesis"\n'}),
+    Case("unknown kind", ["show", "{d}/s.toml"], ["kind", "simulat", "simulate"],
+         files={"s.toml": 'kind = "simulat"\n'}),
+    Case("bad preset in file", ["show", "{d}/s.toml"], ["preset", "matlab"],
+         files={"s.toml": 'kind = "simulate"\npreset = "matlab"\n'}),
+    Case("preset wrong type", ["show", "{d}/s.toml"], ["preset", "3"],
+         files={"s.toml": 'kind = "simulate"\npreset = 3\n'}),
+    Case("param typo in file", ["show", "{d}/s.toml"], ["jetpack.m_dri", "jetpack.m_dry"],
+         files={"s.toml": GOOD_SIM + "[params.jetpack]\nm_dri = 80\n"}),
+    Case("param out of range in file", ["show", "{d}/s.toml"], ["jetpack.kappa", "2", "[1, 1.3]"],
+         files={"s.toml": GOOD_SIM + "[params.jetpack]\nkappa = 2.0\n"}),
+    Case("param wrong type in file", ["show", "{d}/s.toml"], ["jetpack.D1", "wrong type"],
+         files={"s.toml": GOOD_SIM + '[params.jetpack]\nD1 = "100 mm"\n'}),
+    Case("param nan in file", ["show", "{d}/s.toml"], ["env.g", "finite"],
+         files={"s.toml": GOOD_SIM + "[params.env]\ng = nan\n"}),
+    Case("params not a table", ["show", "{d}/s.toml"], ["params", "table"],
+         files={"s.toml": GOOD_SIM + "params = 3\n"}),
+    Case("unknown param section in file", ["show", "{d}/s.toml"], ["pilot", "section"],
+         files={"s.toml": GOOD_SIM + "[params.pilot]\nm = 80\n"}),
+    Case("description not a string", ["show", "{d}/s.toml"], ["description", "string"],
+         files={"s.toml": 'kind = "simulate"\ndescription = 5\n'}),
+    Case("--set on top of file", ["show", "{d}/s.toml", "--set", "jetpack.D2=0.2"], ["jetpack.D2", "jetpack.D1"],
+         files={"s.toml": GOOD_SIM}),
+    Case("unknown bundled name", ["show", "no_such_scenario"], ["no_such_scenario", "jetocp list"]),
+]
+
+
+def _materialise(case: Case, tmp_path) -> list[str]:
+    for name, text in case.files.items():
+        p = tmp_path / name
+        if "\udcff" in text:
+            p.write_bytes(b"\xff\xfe\x00binary")
+        else:
+            p.write_text(text, encoding="utf-8")
+    return [a.replace("{d}", str(tmp_path)) for a in case.argv]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_bad_input(case, tmp_path, capsys):
+    argv = _materialise(case, tmp_path)
+    try:
+        rc = main(argv)
+    except SystemExit as exc:  # argparse's own errors
+        rc = exc.code
+    out, err = capsys.readouterr()
+    assert rc == case.code, (rc, out, err)
+    assert "Traceback" not in err + out
+    msg = err.strip()
+    assert msg.count("\n") <= 1, msg  # argparse prints usage + one error line
+    for w in case.words:
+        assert w in msg, (w, msg)
+
+
+def test_catalogue_size():
+    assert len(CASES) >= 40
+
+
+def test_console_script_exit_codes(tmp_path):
+    """The installed entry point itself: exit 2 and one message, no traceback."""
+    (tmp_path / "s.toml").write_text('kind = "simulate"\n[params.jetpack]\nkappa = 9\n')
+    r = subprocess.run([sys.executable, "-m", "jetocp.cli", "show", str(tmp_path / "s.toml")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "jetpack.kappa" in r.stderr
+
+
+# --- fuzz: the loader either loads or says InputError, nothing else -----------------------------
+_scalar = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+                    st.booleans(), st.text(max_size=8), st.lists(st.integers(), max_size=3))
+_keys = st.sampled_from(["kind", "preset", "description", "params", "m_dry", "kappa", "D1", "D2",
+                         "jetpack", "env", "model", "friction", "g", "foo", "psi_deg", "simulation"])
+_table = st.recursive(_scalar, lambda inner: st.dictionaries(_keys, inner, max_size=5), max_leaves=12)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(doc=st.dictionaries(_keys, _table, max_size=6))
+def test_fuzz_scenario_loader(doc):
+    try:
+        s = load_scenario(doc)
+    except InputError as exc:
+        assert str(exc) and "\n" not in str(exc)
+    else:
+        assert s.params.jetpack.D2 < s.params.jetpack.D1
