@@ -67,6 +67,7 @@ def to_jsonable(obj: Any) -> Any:
 
 
 def write_json(path: str | Path, data: Any) -> None:
+    """Indented JSON; numpy values converted and NaN/inf written as null."""
     Path(path).write_text(json.dumps(to_jsonable(data), indent=2) + "\n", encoding="utf-8")
 
 

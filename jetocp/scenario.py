@@ -47,6 +47,7 @@ class Scenario:
 
 
 def closest(key: str, valid: Iterable[str]) -> str:
+    """"; did you mean 'x'?" for the closest valid key, or ''."""
     m = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
     return f"; did you mean '{m[0]}'?" if m else ""
 
@@ -61,6 +62,7 @@ def check_keys(table: Mapping[str, Any], allowed: Iterable[str], where: str) -> 
 
 
 def require(table: Mapping[str, Any], key: str, where: str) -> Any:
+    """``table[key]``, or an InputError naming the missing key."""
     if key not in table:
         raise InputError(f"{where}: missing required key '{key}'")
     return table[key]
@@ -159,6 +161,7 @@ def scenario_dirs() -> list[Path]:
 
 
 def bundled_scenarios() -> list[Path]:
+    """The bundled scenario files, sorted by name (first folder of :func:`scenario_dirs` wins)."""
     seen: dict[str, Path] = {}
     for d in scenario_dirs():
         for p in sorted(d.glob("*.toml")):
