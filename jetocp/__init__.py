@@ -1,11 +1,19 @@
-"""jetocp: model, simulate, control and optimise an AUV-fed water jetpack with CasADi + IPOPT."""
+"""jetocp: model, simulate, control and optimise an AUV-fed water jetpack with CasADi + IPOPT.
+
+The handful of names a user needs: the parameter sets and presets, ``models``, the steady
+states, ``load_scenario``, and (from the sub-modules) ``simulate``, ``sweep``, ``size``,
+``optimise`` with their result types.
+"""
 from .errors import InputError, JetocpError, ParameterError, SolverError
 from .models import ModelSet, models
 from .params import AUV, Conventions, Environment, Hydraulics, Jetpack, Parameters, default, preset, thesis
+from .scenario import Scenario, load_scenario
+from .steady import StateSpace, cruise_point, hover_mdot, hover_point, takeoff_mdot, trim_cruise, trim_hover
 
 __version__ = "0.1.0"
 __all__ = [
     "AUV", "Conventions", "Environment", "Hydraulics", "Jetpack", "Parameters", "default",
     "preset", "thesis", "models", "ModelSet", "InputError", "JetocpError", "ParameterError",
-    "SolverError",
+    "SolverError", "Scenario", "load_scenario", "StateSpace", "cruise_point", "hover_mdot",
+    "hover_point", "takeoff_mdot", "trim_cruise", "trim_hover",
 ]
