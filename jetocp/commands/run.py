@@ -1,0 +1,44 @@
+"""`jetocp run SCENARIO.toml [--out DIR] [--set KEY=VALUE ...]`: simulate one scenario.
+
+Writes DIR/timeseries.csv (t_s, then one column per signal, unit in the name), DIR/summary.json
+(stepinfo metrics per signal, energies, solver statistics) and the scenario's figures (PNG).
+Nothing is left behind when the scenario is invalid (exit 2) or the integrator fails (exit 3).
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..cli import add_set_option
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="simulate a scenario (closed-loop PID, open loop, combined)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenario", help="scenario TOML file (kind = 'simulate'), e.g. "
+                   "scenarios/model1_open_loop_1d.toml")
+    p.add_argument("--out", default=None, help="output directory (default: results/<scenario>)")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    add_set_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..simulate import simulate
+    res = simulate(args.scenario, args.overrides)
+    out = Path(args.out) if args.out else Path("results") / res.name
+    res.write(out, figures=not args.no_figures)
+    st = res.stats
+    print(f"{res.name}: {res.t.size} samples over {res.t[-1]:g} s, {st['integrator']} "
+          f"{st['n_steps']} steps, {len(st['impacts'])} surface impact(s), "
+          f"{st['wall_time_s'] * 1e3:.1f} ms")
+    m = res.metrics()
+    for key in ("z_m", "v_x_m_s", "v_xy_m_s", "mdot_kg_s", "auv_v_xy_m_s", "distance_m"):
+        if key in m:
+            k = m[key]
+            print(f"  {key:16s} final {k['final']:10.4g}  max {k['max']:10.4g} at {k['t_max']:6.2f} s"
+                  f"  overshoot {k['overshoot_pct']:6.2f} %  settling {k['settling_time']:6.2f} s")
+    for name, e in res.energies.items():
+        print(f"  {name:16s} {e / 1e3:10.1f} kJ")
+    print(f"wrote {out}/timeseries.csv, summary.json and figures")
+    return 0

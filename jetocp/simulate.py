@@ -1,0 +1,915 @@
+"""Closed-loop simulation: plant(s) + control blocks as ONE CasADi ODE, integrated by CVODES
+(default) or fixed-step RK4, with the water surface handled exactly.
+
+A scenario (``kind = "simulate"``) describes one or two bodies and what drives each plant input::
+
+    [simulation]
+    t_end = 50.0           # s (required)
+    dt = 0.05              # output sample step [s]
+    integrator = "cvodes"  # or "rk4" (fixed step: rk4_steps sub-steps per output step)
+    rtol = 1e-8
+    atol = 1e-8
+
+    [jetpack]
+    model = "1d"           # "1d" | "2d" | "3d"
+    initial = { z = 0.0, v_z = 0.0 }
+    [jetpack.inputs.mdot]  # one table per plant input (models.INPUT_NAMES)
+    type = "pid"           # or constant / step / ramp / table (open loop)
+    measure = "z"
+    reference = 10.0
+    P = 1.0 ...
+
+    [auv] ...              # the AUV (runs 7-9); both bodies = the combined system
+
+    [plots.fig6_3]         # figures mirroring the dissertation
+    title = "Figure 6.3"
+    signals = ["z_m", "v_z_m_s"]
+
+The water surface: the jetpack RHS holds the pack on the surface while thrust < weight
+(models.py); an impact (falling onto z = 0) is a state reset done here: the run is integrated
+in segments, the impact instant is located by bisection on the integrator and v_z is set to 0.
+The AUV hull floats: it cannot rise above z = 0 (same treatment, mirrored), see
+:func:`_float_at_surface`.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .control import Blocks, PIDTerms, pid, signal_block
+from .errors import InputError, SolverError
+from .metrics import stepinfo
+from .models import INPUT_NAMES, STATE_NAMES, models
+from .params import SECTIONS, Parameters, field_specs, numeric_names
+from .scenario import Scenario, check_keys, closest, load_scenario, load_toml
+
+__all__ = ["simulate", "SimResult", "System", "build_system", "load_sim_scenario",
+           "SIM_TABLES", "integrate"]
+
+SIM_KEYS = ["t_end", "dt", "integrator", "rtol", "atol", "rk4_steps", "max_num_steps",
+            "allow_unreachable_reference"]
+BODY_KEYS = {"jetpack": ["model", "initial", "inputs"],
+             "auv": ["model", "initial", "inputs", "float_at_surface"]}
+SIM_TABLES: dict[str, Any] = {"simulation": SIM_KEYS, "jetpack": BODY_KEYS["jetpack"],
+                              "auv": BODY_KEYS["auv"], "plots": None}
+INTEGRATORS = ("cvodes", "rk4")
+ANGLE_INPUTS = {"alpha", "psi", "delta_r", "delta_d"}
+_UNIT_SUFFIX = {"m": "m", "m/s": "m_s", "kg/s": "kg_s", "rad": "deg"}
+
+
+def _pidx(name: str) -> int:
+    return numeric_names().index(name)
+
+
+# --- loading ----------------------------------------------------------------------------------
+def _param_keys() -> set[str]:
+    keys = set()
+    for spec in field_specs():
+        keys.add(spec["key"])
+        if spec["unit"] == "rad":
+            keys.add(spec["key"] + "_deg")
+    return keys
+
+
+def _split_overrides(overrides: Iterable[str] | None) -> tuple[list[str], list[tuple[str, Any]]]:
+    """``--set`` items: parameter keys (``jetpack.m_dry=90`` or ``params.jetpack.m_dry=90``) go to
+    the parameter set; any other dotted key edits the scenario document
+    (``simulation.t_end=10``, ``jetpack.inputs.mdot.P=2``)."""
+    from .params import parse_value
+    pkeys = _param_keys()
+    params, doc = [], []
+    for item in overrides or []:
+        if "=" not in item:
+            raise InputError(f"--set '{item}': expected KEY=VALUE, e.g. jetpack.m_dry=90 or "
+                             f"simulation.t_end=10")
+        k, v = (s.strip() for s in item.split("=", 1))
+        if k.startswith("params."):
+            params.append(f"{k[len('params.'):]}={v}")
+        elif k in pkeys or (k.count(".") == 1 and k.split(".")[0] in ("env", "hydraulics",
+                                                                      "model")):
+            params.append(f"{k}={v}")
+        else:
+            doc.append((k, parse_value(v)))
+    return params, doc
+
+
+def _set_path(doc: dict[str, Any], key: str, value: Any) -> None:
+    parts = key.split(".")
+    node = doc
+    for i, part in enumerate(parts[:-1]):
+        if part not in node:
+            node[part] = {}
+        if not isinstance(node[part], dict):
+            raise InputError(f"--set {key}: '{'.'.join(parts[:i + 1])}' is not a table")
+        node = node[part]
+    node[parts[-1]] = value
+
+
+def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
+                      overrides: Iterable[str] | None = None) -> Scenario:
+    """A simulate scenario from a path, a dict or a loaded :class:`Scenario`, with ``--set``."""
+    if isinstance(source, Scenario):
+        if not overrides:
+            return source
+        doc, path = copy.deepcopy(source.raw), source.path
+        doc.pop("_where", None)
+    elif isinstance(source, Mapping):
+        doc, path = copy.deepcopy(dict(source)), None
+    else:
+        doc, path = load_toml(source), Path(source)
+    pov, dov = _split_overrides(overrides)
+    for k, v in dov:
+        top = k.split(".")[0]
+        if top not in SIM_TABLES:
+            raise InputError(f"--set {k}: unknown key{closest(k, sorted(_param_keys()))} (a "
+                             f"parameter 'section.field' or a scenario key under "
+                             f"{', '.join(SIM_TABLES)})")
+        _set_path(doc, k, v)
+    sc = load_scenario(doc, pov, expect="simulate", tables=SIM_TABLES)
+    sc.path = path
+    if path is not None:
+        _rename_where(sc, str(path))
+    return sc
+
+
+def _rename_where(sc: Scenario, where: str) -> None:
+    sc.raw["_where"] = where
+
+
+# --- system assembly ----------------------------------------------------------------------
+@dataclass
+class Surface:
+    """A one-sided bound on a height state: side +1 keeps z >= 0 (jetpack), -1 keeps z <= 0."""
+
+    z_index: int
+    v_index: int
+    side: int
+    name: str
+
+
+@dataclass
+class System:
+    """One closed-loop ODE dX/dt = f(X, p, q) with time as the last state, plus its signals."""
+
+    x: ca.SX
+    rhs: ca.SX
+    p: ca.SX
+    q: ca.SX
+    x0: np.ndarray
+    x_names: list[str]
+    q_names: list[str]
+    q_values: np.ndarray
+    p_values: np.ndarray
+    signal_names: list[str]
+    signals: ca.Function      # (x, p, q) -> vertcat of signals
+    surfaces: list[Surface]
+    energy_names: list[str]
+    energy_index: list[int]
+    references: dict[str, float]          # signal column -> constant reference (for metrics)
+    limits: dict[str, tuple[float, float]]  # input column -> actuator limits (plant units)
+    x0_fun: ca.Function       # (p, q) -> x0 (initial conditions may depend on q)
+
+    @property
+    def nx(self) -> int:
+        return self.x.numel()
+
+
+def _col(name: str, unit: str) -> str:
+    suffix = {"m": "m", "m/s": "m_s", "kg/s": "kg_s", "deg": "deg", "N": "N", "kg": "kg",
+              "m/s^2": "m_s2", "W": "W", "Pa": "Pa", "-": "", "m^3/s": "m3_s", "s": "s"}[unit]
+    return f"{name}_{suffix}" if suffix else name
+
+
+def _float_at_surface(z: Any, vz: Any, az: Any) -> tuple[Any, Any]:
+    """The AUV hull floats (buoyancy > weight): it cannot rise above the surface z = 0 and rests
+    there while the net force points up. (New in jetocp: the dissertation lets the AUV z be
+    unbounded; its Fig 6.34 shows the AUV at depth 0 throughout the hover run.)"""
+    dz = ca.if_else(z >= 0, ca.fmin(vz, 0), vz)
+    dvz = ca.if_else(ca.logic_and(z >= 0, vz >= 0), ca.fmin(az, 0), az)
+    return dz, dvz
+
+
+def _num(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"{where} = {v!r}: wrong type, expected a finite number")
+    return float(v)
+
+
+def build_system(sc: Scenario) -> System:
+    """Assemble plant(s) and blocks of a scenario into one SX ODE."""
+    where = sc.raw.get("_where", "scenario")
+    params = sc.params
+    M = models(params)
+    p = ca.SX.sym("p", len(numeric_names()))
+    t = ca.SX.sym("t")
+    blocks = Blocks()
+    bodies = [b for b in ("jetpack", "auv") if b in sc.tables]
+    if not bodies:
+        raise InputError(f"{where}: no [jetpack] or [auv] table: nothing to simulate")
+    sim = sc.tables.get("simulation", {})
+    allow_unreach = sim.get("allow_unreachable_reference", False)
+    if not isinstance(allow_unreach, bool):
+        raise InputError(f"{where} [simulation].allow_unreachable_reference: expected true/false")
+
+    # 1) states and kinematic signals of each body (usable by every block)
+    xs: dict[str, ca.SX] = {}
+    x0s: dict[str, list[Any]] = {}
+    names: dict[str, Any] = {"t": t}
+    kin: dict[str, dict[str, Any]] = {}
+    mtype: dict[str, str] = {}
+    for b in bodies:
+        tb = sc.tables[b]
+        bw = f"{where} [{b}]"
+        model = tb.get("model", "3d")
+        if model not in ("1d", "2d", "3d"):
+            raise InputError(f"{bw}.model = {model!r}: expected '1d', '2d' or '3d'")
+        mname = f"{b}_{model}"
+        mtype[b] = mname
+        snames = STATE_NAMES[mname]
+        x = ca.SX.sym(b, len(snames))
+        xs[b] = x
+        init = tb.get("initial", {})
+        if not isinstance(init, Mapping):
+            raise InputError(f"{bw}.initial: expected a table of state values")
+        check_keys(init, snames, f"{bw}.initial")
+        x0s[b] = [blocks.param(f"{b}.initial.{s}", _num(init.get(s, 0.0), f"{bw}.initial.{s}"))
+                  for s in snames]
+        k = {s: x[i] for i, s in enumerate(snames)}
+        if b == "jetpack" and model != "1d" and "z" in init and init["z"] < 0:
+            raise InputError(f"{bw}.initial.z = {init['z']}: the pack starts on or above the "
+                             f"surface (z >= 0)")
+        if b == "jetpack" and model == "1d" and init.get("z", 0) < 0:
+            raise InputError(f"{bw}.initial.z = {init['z']}: the pack starts on or above the "
+                             f"surface (z >= 0)")
+        vh = [k[c] for c in ("v_x", "v_y") if c in k]
+        if vh:
+            k["v_xy"] = ca.sqrt(sum(c * c for c in vh))
+        vall = [k[c] for c in ("v_x", "v_y", "v_z") if c in k]
+        k["speed"] = ca.sqrt(sum(c * c for c in vall))
+        kin[b] = k
+        for s, e in k.items():
+            names[f"{b}.{s}"] = e
+    # 2) inputs
+    sig: dict[str, Any] = {}
+    units: dict[str, str] = {}
+    refs: dict[str, float] = {}
+    limits: dict[str, tuple[Any, Any]] = {}
+    xdots: dict[str, Any] = {}
+    energies: list[tuple[str, Any]] = []
+    surfaces_spec: list[tuple[str, int, int, int]] = []
+    for b in bodies:
+        tb = sc.tables[b]
+        bw = f"{where} [{b}]"
+        mname = mtype[b]
+        own = dict(names)
+        own.update(kin[b])
+        inputs = tb.get("inputs", {})
+        if not isinstance(inputs, Mapping):
+            raise InputError(f"{bw}.inputs: expected a table with one entry per plant input")
+        inames = INPUT_NAMES[mname]
+        check_keys(inputs, inames, f"{bw}.inputs")
+        pre = "" if b == "jetpack" else "auv_"
+        us = []
+        for iname in inames:
+            iw = f"{b}.inputs.{iname}"
+            angle = iname in ANGLE_INPUTS
+            lim = _actuator_limits(iname, p)
+            if iname not in inputs:
+                if iname == "psi":
+                    u = p[_pidx("jetpack.psi")]   # 3D yaw defaults to the parameter ψ
+                    us.append(u)
+                    sig[_col(pre + iname, "deg")] = u * 180 / math.pi
+                    continue
+                raise InputError(f"{bw}.inputs: missing required input '{iname}' (a table with "
+                                 f"type = 'pid' or constant/step/ramp/table)")
+            spec = inputs[iname]
+            col = _col(pre + iname, "deg" if angle else "kg/s")
+            if isinstance(spec, Mapping) and spec.get("type") == "pid":
+                terms = pid(spec, iw, t, blocks, own, lim, angle=angle)
+                u = terms.output
+                meas = spec.get("measure")
+                mu = _measure_unit(meas)
+                if mu is not None:
+                    mcol = pre + meas
+                    sig[_col(mcol + "_ref", mu)] = terms.reference
+                    sig[_col(mcol + "_error", mu)] = terms.error
+                    r = spec.get("reference")
+                    rv = r if isinstance(r, (int, float)) and not isinstance(r, bool) else (
+                        r.get("value") if isinstance(r, Mapping) and r.get("type", "constant")
+                        == "constant" else None)
+                    if rv is not None:
+                        refs[_col(mcol, mu)] = float(rv)
+                        if not allow_unreach:
+                            _check_reach(params, b, mname, meas, float(rv), inputs, iw)
+                s = 180 / math.pi if angle else 1.0
+                sig[_col(pre + iname + "_cmd", "deg" if angle else "kg/s")] = s * terms.unsaturated
+            else:
+                u0 = signal_block(spec, iw, t, blocks, own, angle=angle)
+                u = ca.fmin(ca.fmax(u0, lim[0]), lim[1])
+            us.append(u)
+            limits[col] = lim
+            sig[col] = u * (180 / math.pi if angle else 1.0)
+        u = ca.vertcat(*us)
+        x = xs[b]
+        f = M.dynamics(mname)
+        out = f(x=x, u=u, p=p)
+        xdot = out["xdot"]
+        snames = STATE_NAMES[mname]
+        k = kin[b]
+        for i, s in enumerate(snames):
+            sig[_col(pre + s, "m" if not s.startswith("v_") else "m/s")] = x[i]
+        if "v_xy" in k and mname.endswith("3d"):
+            sig[_col(pre + "v_xy", "m/s")] = k["v_xy"]
+        if len(snames) > 2:
+            sig[_col(pre + "v_abs", "m/s")] = k["speed"]
+        acc = out["acc"]
+        vnames = [s for s in snames if s.startswith("v_")]
+        g = p[_pidx("env.g")]
+        if b == "jetpack":
+            m = out["m"]
+            for i, s in enumerate(vnames):
+                sig[_col("a_" + s[2:], "m/s^2")] = acc[i]
+                sig[_col("net_force_" + s[2:], "N")] = m * acc[i]
+            if len(vnames) > 1:
+                sig[_col("a_abs", "m/s^2")] = ca.norm_2(acc)
+                sig[_col("net_force", "N")] = m * ca.norm_2(acc)
+            sig["thrust_N"] = out["F_T"]
+            Fj = out["F_jet"]
+            for i, s in enumerate(vnames if len(vnames) > 1 else []):
+                sig[_col("thrust_" + s[2:], "N")] = Fj[i]
+            FD = out["F_D"]
+            if len(vnames) == 2:
+                sig["drag_N"] = FD[0]
+            elif len(vnames) == 3:
+                sig["drag_x_N"], sig["drag_y_N"] = FD[0], FD[1]
+                sig["drag_N"] = ca.sqrt(FD[0] ** 2 + FD[1] ** 2)
+            sig["mass_kg"] = m
+            sig["weight_N"] = m * g
+            sig["thrust_to_weight"] = out["F_T"] / (m * g)
+            mdot = us[0]
+            z = k["z"]
+            v_i = kin["auv"]["speed"] if "auv" in kin else 0
+            h = M.hydraulics(mdot=mdot, z=z, v_i=v_i, p=p)
+            sig["thrust_jet_velocity_m_s"] = out["vj"]
+            sig["jet_velocity_m_s"] = h["vj"]
+            sig["hose_velocity_m_s"] = h["vh"]
+            sig["reynolds"] = h["Re"]
+            sig["darcy_f"] = h["f"]
+            sig["head_loss_m"] = h["h_loss"]
+            sig["pump_head_m"] = h["h_pump"]
+            sig["pump_pressure_gauge_Pa"] = h["p_gauge"]
+            sig["pump_pressure_abs_Pa"] = h["p_abs"]
+            sig["flow_rate_m3_s"] = h["Q"]
+            sig["pump_power_W"] = h["P_hyd"]
+            sig["pump_motor_power_W"] = h["P_motor"]
+            energies += [("pump_hydraulic_J", h["P_hyd"]), ("pump_motor_J", h["P_motor"])]
+            zi, vi = snames.index("z"), snames.index("v_z")
+            surfaces_spec.append((b, zi, vi, +1))
+        else:
+            W, FB = out["W"], out["F_B"]
+            Fp = out["F_prop_xyz"]
+            am = p[_pidx("auv.m")]
+            axes = [s[2:] for s in vnames]
+            for i, ax in enumerate(axes):
+                sig[_col(f"auv_a_{ax}", "m/s^2")] = acc[i]
+                sig[_col(f"auv_net_force_{ax}", "N")] = am * acc[i]
+                sig[_col(f"auv_thrust_{ax}", "N")] = Fp[i]
+                other = (FB - W) if ax == "z" else 0
+                sig[_col(f"auv_drag_{ax}", "N")] = Fp[i] + other - am * acc[i]
+            if "y" in axes:
+                sig["auv_drag_xy_N"] = ca.sqrt(sig["auv_drag_x_N"] ** 2 + sig["auv_drag_y_N"] ** 2)
+            sig["auv_thrust_N"] = out["F_prop"]
+            sig["auv_buoyancy_N"] = FB
+            sig["auv_weight_N"] = W
+            sig["auv_propeller_power_W"] = out["P_prop"]
+            sig["auv_motor_power_W"] = out["P_motor"]
+            energies += [("auv_propeller_J", out["P_prop"]), ("auv_motor_J", out["P_motor"])]
+            fl = tb.get("float_at_surface", True)
+            if not isinstance(fl, bool):
+                raise InputError(f"{bw}.float_at_surface: expected true/false")
+            if fl and "z" in snames:
+                zi, vi = snames.index("z"), snames.index("v_z")
+                n = len(snames) // 2
+                dz, dvz = _float_at_surface(x[zi], x[vi], xdot[n + vnames.index("v_z")])
+                xdot = ca.vertcat(*[dz if i == zi else dvz if i == vi else xdot[i]
+                                    for i in range(len(snames))])
+                surfaces_spec.append((b, zi, vi, -1))
+        xdots[b] = xdot
+    if "jetpack" in kin and "auv" in kin:
+        jk, ak = kin["jetpack"], kin["auv"]
+        d = [jk.get(c, 0) - ak.get(c, 0) for c in ("x", "y", "z")]
+        dist = ca.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+        sig["lag_x_m"], sig["lag_y_m"] = d[0], d[1]
+        sig["lag_xy_m"] = ca.sqrt(d[0] ** 2 + d[1] ** 2)
+        sig["lag_v_x_m_s"] = jk.get("v_x", 0) - ak.get("v_x", 0)
+        sig["lag_v_y_m_s"] = jk.get("v_y", 0) - ak.get("v_y", 0)
+        sig["distance_m"] = dist
+        sig["hose_slack_m"] = p[_pidx("hydraulics.L")] - dist
+    # 3) one ODE: plant states, controller states, energies, time
+    x_names, x_parts, rhs_parts, x0_parts = [], [], [], []
+    offset: dict[str, int] = {}
+    for b in bodies:
+        offset[b] = len(x_names)
+        x_names += [f"{b}.{s}" for s in STATE_NAMES[mtype[b]]]
+        x_parts.append(xs[b])
+        rhs_parts.append(xdots[b])
+        x0_parts += x0s[b]
+    for nm, s, x0, r in zip(blocks.x_names, blocks.x_syms, blocks.x0, blocks.rates):
+        x_names.append(nm)
+        x_parts.append(s)
+        rhs_parts.append(r)
+        x0_parts.append(x0)
+    e_index = []
+    for nm, pw in energies:
+        e_index.append(len(x_names))
+        x_names.append(f"energy.{nm}")
+        x_parts.append(ca.SX.sym(nm))
+        rhs_parts.append(pw)
+        x0_parts.append(0)
+    x_names.append("t")
+    x_parts.append(t)
+    rhs_parts.append(1)
+    x0_parts.append(0)
+    X = ca.vertcat(*x_parts)
+    rhs = ca.vertcat(*rhs_parts)
+    q = blocks.q
+    surfaces = [Surface(offset[b] + zi, offset[b] + vi, side, b)
+                for b, zi, vi, side in surfaces_spec]
+    snames = ["t_s"] + list(sig)
+    sig_f = ca.Function("signals", [X, p, q], [ca.vertcat(t, *sig.values())], ["x", "p", "q"],
+                        ["y"])
+    x0_f = ca.Function("x0", [p, q], [ca.vertcat(*x0_parts)], ["p", "q"], ["x0"])
+    qv = np.array(blocks.q_values, dtype=float)
+    pv = params.vector()
+    x0 = np.array(x0_f(pv, qv)).reshape(-1)
+    lim_num = {}
+    lim_f = ca.Function("lim", [p, q], [ca.vertcat(*[ca.vertcat(lo, hi) for lo, hi in
+                                                     limits.values()])]) if limits else None
+    if lim_f is not None:
+        lv = np.array(lim_f(pv, qv)).reshape(-1)
+        for i, c in enumerate(limits):
+            s = 180 / math.pi if c.endswith("_deg") else 1.0
+            lim_num[c] = (s * lv[2 * i], s * lv[2 * i + 1])
+    return System(x=X, rhs=rhs, p=p, q=q, x0=x0, x_names=x_names, q_names=list(blocks.q_names),
+                  q_values=qv, p_values=pv, signal_names=snames, signals=sig_f,
+                  surfaces=surfaces, energy_names=[n for n, _ in energies], energy_index=e_index,
+                  references=refs, limits=lim_num, x0_fun=x0_f)
+
+
+def _measure_unit(meas: Any) -> str | None:
+    if not isinstance(meas, str):
+        return None
+    if meas in ("x", "y", "z"):
+        return "m"
+    if meas in ("v_x", "v_y", "v_z", "v_xy", "speed"):
+        return "m/s"
+    return None
+
+
+def _actuator_limits(iname: str, p: ca.SX) -> tuple[Any, Any]:
+    """Physical actuator ranges (plant units). ṁ >= 0: thrust grows with ṁ², so a negative flow
+    would also lift (SPEC §7)."""
+    if iname == "mdot":
+        return 0, p[_pidx("hydraulics.mdot_max")]
+    if iname == "alpha":
+        a = p[_pidx("jetpack.alpha_max")]
+        return -a, a
+    if iname == "mdot_p":
+        return 0, p[_pidx("auv.mdot_p_max")]
+    if iname == "psi":
+        return -math.pi, math.pi
+    return -math.pi / 2, math.pi / 2          # delta_r, delta_d
+
+
+def _check_reach(params: Parameters, body: str, mname: str, meas: str, ref: float,
+                 inputs: Mapping[str, Any], where: str) -> None:
+    """A constant reference the actuators cannot hold in steady state is an input error."""
+    from . import steady
+    if body != "jetpack":
+        return
+    j, h = params.jetpack, params.hydraulics
+    if meas == "z":
+        if ref < 0:
+            raise InputError(f"{where}.reference = {ref:g} m: below the water surface")
+        need = steady.hover_mdot(params, ref)
+        if need > h.mdot_max:
+            raise InputError(f"{where}.reference = {ref:g} m: outside the actuator's reach — "
+                             f"hovering there needs {need:.1f} kg/s > hydraulics.mdot_max = "
+                             f"{h.mdot_max:g} kg/s (set [simulation] "
+                             f"allow_unreachable_reference = true to run it saturated)")
+    elif meas in ("v_x", "v_xy") and mname != "jetpack_1d" and ref > 0:
+        zr = 10.0
+        mspec = inputs.get("mdot", {})
+        if isinstance(mspec, Mapping) and mspec.get("measure") == "z" and isinstance(
+                mspec.get("reference"), (int, float)):
+            zr = float(mspec["reference"])
+        mdot, alpha = steady.cruise_from_speed(params, zr, ref)
+        if mdot > h.mdot_max or abs(alpha) > j.alpha_max:
+            raise InputError(
+                f"{where}.reference = {ref:g} m/s: outside the actuator's reach — level flight "
+                f"at {zr:g} m needs {mdot:.1f} kg/s (max {h.mdot_max:g}) at alpha "
+                f"{math.degrees(alpha):.1f} deg (max {math.degrees(j.alpha_max):.1f}) (set "
+                f"[simulation] allow_unreachable_reference = true to run it saturated)")
+
+
+# --- integration ----------------------------------------------------------------------------
+@dataclass
+class IntegratorOptions:
+    method: str = "cvodes"
+    rtol: float = 1e-8
+    atol: float = 1e-8
+    rk4_steps: int = 10
+    max_num_steps: int = 100000
+
+
+def _options(sc: Scenario) -> tuple[float, float, IntegratorOptions]:
+    where = f"{sc.raw.get('_where', 'scenario')} [simulation]"
+    sim = sc.tables.get("simulation")
+    if sim is None:
+        raise InputError(f"{sc.raw.get('_where', 'scenario')}: missing required table "
+                         f"[simulation] (with t_end)")
+    from .scenario import get_number
+    t_end = get_number(sim, "t_end", where, lo=0, lo_open=True, hi=1e5, unit="s")
+    dt = get_number(sim, "dt", where, min(0.05, t_end / 100), lo=0, lo_open=True, hi=t_end,
+                    unit="s")
+    method = sim.get("integrator", "cvodes")
+    if method not in INTEGRATORS:
+        raise InputError(f"{where}.integrator = {method!r}: unknown"
+                         f"{closest(str(method), INTEGRATORS)} (allowed: cvodes, rk4)")
+    o = IntegratorOptions(
+        method=method,
+        rtol=get_number(sim, "rtol", where, 1e-8, lo=1e-14, hi=0.1),
+        atol=get_number(sim, "atol", where, 1e-8, lo=1e-14, hi=1.0),
+        rk4_steps=int(get_number(sim, "rk4_steps", where, 10, lo=1, hi=100000, integer=True)),
+        max_num_steps=int(get_number(sim, "max_num_steps", where, 100000, lo=10, hi=1e8,
+                                     integer=True)))
+    return t_end, dt, o
+
+
+class Integrator:
+    """CasADi integrators of a :class:`System` over τ ∈ [0, 1] with dX/dτ = h f(X): one object
+    serves any interval length h (a parameter) and so the full run, the segments after an
+    impact, the impact bisection and the mapped batch."""
+
+    def __init__(self, system: System, opts: IntegratorOptions):
+        self.sys, self.opts = system, opts
+        self.h = ca.SX.sym("h")
+        self.dae = {"x": system.x, "p": ca.vertcat(system.p, system.q, self.h),
+                    "ode": self.h * system.rhs}
+        self._cache: dict[int, ca.Function] = {}
+
+    def function(self, n_out: int) -> ca.Function:
+        """Integrator with n_out equidistant outputs on (0, 1]."""
+        if n_out not in self._cache:
+            grid = list(np.linspace(0, 1, n_out + 1)[1:])
+            o = self.opts
+            if o.method == "cvodes":
+                opts = {"abstol": o.atol, "reltol": o.rtol, "max_num_steps": o.max_num_steps,
+                        "print_stats": False, "show_eval_warnings": False,
+                        "disable_internal_warnings": True}
+                F = ca.integrator("sim", "cvodes", self.dae, 0.0, grid, opts)
+            else:
+                F = ca.integrator("sim", "rk", self.dae, 0.0, grid,
+                                  {"number_of_finite_elements": o.rk4_steps})
+            self._cache[n_out] = F
+        return self._cache[n_out]
+
+    def rk_fallback(self) -> ca.Function:
+        """Fixed-step RK4 over one interval (200 steps), used where CVODES's corrector fails on
+        the non-smooth surface switching (rare; counted in the statistics)."""
+        if -1 not in self._cache:
+            self._cache[-1] = ca.integrator("sim_rk", "rk", self.dae, 0.0, [1.0],
+                                            {"number_of_finite_elements": 200})
+        return self._cache[-1]
+
+    def run_safe(self, x0: np.ndarray, pq: np.ndarray, h: float, stats: dict[str, Any]
+                 ) -> np.ndarray:
+        """One interval: CVODES, or RK4 if CVODES fails there. Returns the end state."""
+        try:
+            Y, st = self.run(x0, pq, h, 1)
+            _add_stats(stats, st)
+            return Y[:, 0]
+        except _IntegratorFailure as exc:
+            if self.opts.method != "cvodes":
+                raise
+            stats["rk4_fallback_intervals"] = stats.get("rk4_fallback_intervals", 0) + 1
+            stats.setdefault("cvodes_messages", []).append(str(exc).strip().splitlines()[-1][:200])
+            res = self.rk_fallback()(x0=x0, p=np.concatenate([pq, [h]]))
+            return np.array(res["xf"]).reshape(-1)
+
+    def run(self, x0: np.ndarray, pq: np.ndarray, h: float, n_out: int) -> tuple[np.ndarray, dict]:
+        F = self.function(n_out)
+        try:
+            res = F(x0=x0, p=np.concatenate([pq, [h]]))
+        except RuntimeError as exc:
+            raise _IntegratorFailure(str(exc)) from None
+        X = np.array(res["xf"]).reshape(len(x0), n_out)
+        st = F.stats() if self.opts.method == "cvodes" else {}
+        return X, st
+
+
+class _IntegratorFailure(Exception):
+    pass
+
+
+def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
+              p_values: np.ndarray | None = None, q_values: np.ndarray | None = None,
+              x0: np.ndarray | None = None, integ: Integrator | None = None
+              ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Integrate a system on the output grid 0, dt, ..., t_end with surface impacts handled.
+
+    Returns (t, X with one column per sample, solver statistics)."""
+    integ = integ or Integrator(system, opts)
+    pv = system.p_values if p_values is None else np.asarray(p_values, float)
+    qv = system.q_values if q_values is None else np.asarray(q_values, float)
+    if x0 is None:
+        x0 = np.array(system.x0_fun(pv, qv)).reshape(-1)
+    pq = np.concatenate([pv, qv])
+    n = int(round(t_end / dt))
+    if abs(n * dt - t_end) > 1e-9 * t_end:
+        raise InputError(f"[simulation] t_end = {t_end:g} s is not a multiple of dt = {dt:g} s")
+    t = np.linspace(0.0, t_end, n + 1)
+    X = np.empty((len(x0), n + 1))
+    X[:, 0] = x0
+    stats: dict[str, Any] = {"integrator": opts.method, "rtol": opts.rtol, "atol": opts.atol,
+                             "n_steps": 0, "n_rhs_evals": 0, "impacts": [], "segments": 0}
+    k = 0                     # X[:, k] is known
+    t0 = time.perf_counter()
+    while k < n:
+        try:
+            Y, st = integ.run(X[:, k], pq, t[n] - t[k], n - k)
+            _add_stats(stats, st)
+            X[:, k + 1:] = Y
+            last = n
+        except _IntegratorFailure as exc:
+            if opts.method != "cvodes":
+                raise _locate_failure(integ, X, t, k, n, pq, str(exc), stats) from None
+            # CVODES stopped (typically its corrector at a surface switch): redo the segment
+            # interval by interval, RK4 only where CVODES cannot pass, then resume in one call.
+            j, fb0 = k, stats.get("rk4_fallback_intervals", 0)
+            while j < n:
+                X[:, j + 1] = integ.run_safe(X[:, j], pq, t[j + 1] - t[j], stats)
+                j += 1
+                if (not np.all(np.isfinite(X[:, j])) or _first_impact(system, X, k, j)
+                        or stats.get("rk4_fallback_intervals", 0) > fb0):
+                    break
+            last = j
+        stats["segments"] += 1
+        seg = X[:, k + 1:last + 1]
+        if not np.all(np.isfinite(seg)):
+            bad = k + 1 + int(np.flatnonzero(~np.all(np.isfinite(seg), axis=0))[0])
+            raise SolverError(f"integrator produced non-finite states at t = {t[bad]:.4g} s "
+                              f"(the closed loop diverges)", _partial(t, X, bad))
+        hit = _first_impact(system, X, k, last)
+        k = last if hit is None else _handle_impact(integ, X, t, pq, hit, stats)
+    stats["wall_time_s"] = time.perf_counter() - t0
+    return t, X, stats
+
+
+def _handle_impact(integ: "Integrator", X: np.ndarray, t: np.ndarray, pq: np.ndarray,
+                   hit: tuple[int, Surface], stats: dict[str, Any]) -> int:
+    """Locate the impact in (t[j-1], t[j]], reset the body onto the surface at rest there,
+    re-integrate to t[j]; returns j (the last known sample)."""
+    j, surf = hit
+    tau, xi = _bisect_impact(integ, X[:, j - 1], pq, t[j] - t[j - 1], surf, stats)
+    ti = t[j - 1] + tau * (t[j] - t[j - 1])
+    xi = xi.copy()
+    v_imp = float(xi[surf.v_index])
+    xi[surf.z_index] = 0.0
+    xi[surf.v_index] = 0.0
+    stats["impacts"].append({"body": surf.name, "t_s": ti, "v_z_m_s": v_imp})
+    if len(stats["impacts"]) > 10000:
+        raise SolverError("more than 10000 surface impacts: the run chatters on the surface")
+    X[:, j] = integ.run_safe(xi, pq, t[j] - ti, stats) if t[j] - ti > 1e-12 else xi
+    return j
+
+
+def _add_stats(stats: dict[str, Any], st: dict[str, Any]) -> None:
+    stats["n_steps"] += int(st.get("nsteps", 0) or 0)
+    stats["n_rhs_evals"] += int(st.get("nfevals", 0) or 0)
+
+
+def _partial(t: np.ndarray, X: np.ndarray, k: int) -> dict[str, Any]:
+    return {"t": t[:k], "x": X[:, :k]}
+
+
+def _locate_failure(integ: Integrator, X: np.ndarray, t: np.ndarray, k: int, n: int,
+                    pq: np.ndarray, msg: str, stats: dict[str, Any]) -> SolverError:
+    """Step sample by sample to report when the integrator fails, and why."""
+    j = k
+    reason = msg.strip().splitlines()[-1] if msg.strip() else "unknown"
+    while j < n:
+        try:
+            Y, _ = integ.run(X[:, j], pq, t[j + 1] - t[j], 1)
+        except _IntegratorFailure as exc:
+            reason = str(exc).strip().splitlines()[-1]
+            break
+        X[:, j + 1] = Y[:, 0]
+        j += 1
+    return SolverError(f"integrator ({integ.opts.method}) failed between t = {t[j]:.6g} s and "
+                       f"{t[min(j + 1, n)]:.6g} s: {reason} (try [simulation] rtol/atol, "
+                       f"max_num_steps, or integrator = 'rk4')", _partial(t, X, j + 1))
+
+
+def _first_impact(system: System, X: np.ndarray, k: int, n: int) -> tuple[int, Surface] | None:
+    """First sample j > k at which a body has crossed onto its surface from the free side."""
+    best = None
+    for s in system.surfaces:
+        z = s.side * X[s.z_index, k:n + 1]
+        cross = np.flatnonzero((z[:-1] > 0) & (z[1:] <= 0))
+        if cross.size:
+            j = k + int(cross[0]) + 1
+            if best is None or j < best[0]:
+                best = (j, s)
+    return best
+
+
+def _bisect_impact(integ: Integrator, xa: np.ndarray, pq: np.ndarray, h: float,
+                   surf: Surface, stats: dict[str, Any]) -> tuple[float, np.ndarray]:
+    """Impact instant in (0, 1] of an interval of length h starting at xa (z > 0): after the
+    crossing the RHS holds the body on the surface, so 'crossed' is monotone in τ."""
+    lo, hi = 0.0, 1.0
+    x_hi = None
+    for _ in range(48):
+        mid = 0.5 * (lo + hi)
+        y = integ.run_safe(xa, pq, mid * h, stats)
+        if surf.side * y[surf.z_index] <= 0:
+            hi, x_hi = mid, y
+        else:
+            lo = mid
+        if (hi - lo) * h < 1e-10:
+            break
+    if x_hi is None:
+        x_hi = integ.run_safe(xa, pq, h, stats)
+    return hi, x_hi
+
+
+# --- results ----------------------------------------------------------------------------------
+@dataclass
+class SimResult:
+    """A simulation: time, named signals (CSV column names with units), energies, statistics."""
+
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    energies: dict[str, float]
+    stats: dict[str, Any]
+    scenario: Scenario
+    references: dict[str, float] = field(default_factory=dict)
+    limits: dict[str, tuple[float, float]] = field(default_factory=dict)
+    states: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.scenario.name
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        if key not in self.signals:
+            raise KeyError(f"unknown signal '{key}'{closest(key, self.signals)}")
+        return self.signals[key]
+
+    def final(self, key: str) -> float:
+        return float(self[key][-1])
+
+    def metrics(self) -> dict[str, dict[str, float]]:
+        """stepinfo of every signal (reference-aware where the scenario has a constant one)."""
+        out = {}
+        for k, y in self.signals.items():
+            if k == "t_s":
+                continue
+            out[k] = stepinfo(self.t, y, reference=self.references.get(k))
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary: scenario, metrics per signal, energies, solver statistics."""
+        sc = self.scenario
+        return {
+            "scenario": sc.name, "description": sc.description, "preset": sc.params.name,
+            "t_end_s": float(self.t[-1]), "n_samples": int(self.t.size),
+            "metrics": self.metrics(), "energies_J": dict(self.energies),
+            "actuator_limits": {k: list(v) for k, v in self.limits.items()},
+            "solver": {k: v for k, v in self.stats.items()},
+        }
+
+    def to_csv(self, path: str | Path) -> None:
+        """timeseries.csv: ``t_s`` then one column per signal (unit in the name)."""
+        from .output import write_csv
+        write_csv(path, self.signals)
+
+    def plot(self, out_dir: str | Path | None = None) -> list[Path]:
+        """Figures of the scenario's [plots] tables (or a default set); PNGs in ``out_dir``."""
+        return plot_result(self, out_dir)
+
+    def write(self, out_dir: str | Path, figures: bool = True) -> Path:
+        """timeseries.csv, summary.json and figures into ``out_dir`` (atomically)."""
+        from .output import atomic_dir, write_json
+        with atomic_dir(out_dir) as tmp:
+            self.to_csv(tmp / "timeseries.csv")
+            write_json(tmp / "summary.json", self.summary())
+            if figures:
+                self.plot(tmp)
+        return Path(out_dir)
+
+
+def result_from_states(system: System, sc: Scenario, t: np.ndarray, X: np.ndarray,
+                       stats: dict[str, Any], p_values: np.ndarray | None = None,
+                       q_values: np.ndarray | None = None) -> SimResult:
+    pv = system.p_values if p_values is None else p_values
+    qv = system.q_values if q_values is None else q_values
+    Y = np.array(system.signals.map(X.shape[1])(X, pv, qv))
+    signals = {nm: Y[i].copy() for i, nm in enumerate(system.signal_names)}
+    energies = {nm: float(X[i, -1]) for nm, i in zip(system.energy_names, system.energy_index)}
+    states = {nm: X[i].copy() for i, nm in enumerate(system.x_names)}
+    return SimResult(t=t, signals=signals, energies=energies, stats=stats, scenario=sc,
+                     references=dict(system.references), limits=dict(system.limits),
+                     states=states)
+
+
+def simulate(scenario: Scenario | str | Path | Mapping[str, Any],
+             overrides: Sequence[str] | None = None) -> SimResult:
+    """Simulate a scenario (path, dict or :class:`Scenario`) with optional ``--set`` overrides.
+
+    Raises InputError for a bad scenario, SolverError (with the partial run in ``.result``) when
+    the integrator fails or the loop diverges to non-finite values."""
+    sc = load_sim_scenario(scenario, overrides)
+    system = build_system(sc)
+    t_end, dt, opts = _options(sc)
+    t, X, stats = integrate(system, t_end, dt, opts)
+    return result_from_states(system, sc, t, X, stats)
+
+
+# --- figures ------------------------------------------------------------------------------------
+_LABELS = {"m": "m", "m_s": "m/s", "kg_s": "kg/s", "deg": "deg", "N": "N", "kg": "kg",
+           "m_s2": "m/s²", "W": "W", "Pa": "Pa", "m3_s": "m³/s", "J": "J"}
+
+
+def axis_label(col: str) -> str:
+    """'v_z_m_s' -> 'v_z [m/s]' (unit from the column-name suffix)."""
+    for suf in sorted(_LABELS, key=len, reverse=True):
+        if col.endswith("_" + suf):
+            return f"{col[:-len(suf) - 1]} [{_LABELS[suf]}]"
+    return f"{col} [-]"
+
+
+def _default_plots(res: SimResult) -> dict[str, dict[str, Any]]:
+    keys = [k for k in ("z_m", "x_m", "y_m", "v_x_m_s", "v_y_m_s", "v_z_m_s", "mdot_kg_s",
+                        "alpha_deg", "thrust_N", "auv_z_m", "auv_v_xy_m_s", "auv_mdot_p_kg_s",
+                        "distance_m") if k in res.signals]
+    return {"overview": {"title": res.scenario.description or res.name, "signals": keys}}
+
+
+def plot_result(res: SimResult, out_dir: str | Path | None = None) -> list[Path]:
+    """One PNG per [plots.<name>] table (``title``, ``signals`` = list of columns, one panel
+    each; ``overlay`` = list of lists drawn on one panel, e.g. jetpack and AUV x)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    specs = res.scenario.tables.get("plots") or _default_plots(res)
+    where = f"{res.scenario.raw.get('_where', 'scenario')} [plots]"
+    out = Path(out_dir) if out_dir is not None else Path(".")
+    paths = []
+    for name, spec in specs.items():
+        if not isinstance(spec, Mapping):
+            raise InputError(f"{where}.{name}: expected a table with 'signals'")
+        check_keys(spec, ["title", "signals", "overlay", "hline"], f"{where}.{name}")
+        panels = [[s] for s in spec.get("signals", [])] + [list(o) for o in spec.get("overlay", [])]
+        for panel in panels:
+            for s in panel:
+                if s not in res.signals:
+                    raise InputError(f"{where}.{name}: unknown signal '{s}'"
+                                     f"{closest(s, res.signals)}")
+        if not panels:
+            continue
+        ncol = 1 if len(panels) == 1 else 2
+        nrow = math.ceil(len(panels) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(6 * ncol, 3.2 * nrow), squeeze=False)
+        for ax, panel in zip(axes.flat, panels):
+            for s in panel:
+                ax.plot(res.t, res.signals[s], label=s)
+            if s in res.references:
+                ax.axhline(res.references[s], color="k", ls=":", lw=0.8, label="reference")
+            for hl in spec.get("hline", []):
+                if isinstance(hl, Mapping) and hl.get("panel") in panel:
+                    ax.axhline(float(hl["value"]), color="r", ls="--", lw=0.8,
+                               label=str(hl.get("label", "")))
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel(axis_label(panel[0]) if len(panel) == 1 else
+                          "[" + axis_label(panel[0]).split("[")[-1])
+            ax.grid(True, alpha=0.3)
+            if len(panel) > 1 or s in res.references:
+                ax.legend(fontsize=7)
+        for ax in list(axes.flat)[len(panels):]:
+            ax.set_visible(False)
+        fig.suptitle(str(spec.get("title", name)), fontsize=10)
+        fig.tight_layout()
+        path = out / f"{name}.png"
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        paths.append(path)
+    return paths
