@@ -21,8 +21,8 @@ from .params import SECTIONS, Conventions, Parameters, numeric_names
 
 __all__ = ["ModelSet", "models", "FRICTION_CORRELATIONS", "SPEED_EPS"]
 
-# Smooth |v| = sqrt(v.v + eps^2): keeps Jacobians finite at hover (v = 0). The bias is at most
-# eps (1e-8 m/s at hover, ~2e-10 relative in the hover flow) and eps^2/(2|v|) when moving.
+# Smooth |v| = v.v / sqrt(v.v + eps^2): exactly 0 at hover with finite derivatives there, and
+# below |v| by eps^2/(2|v|) when moving (5e-17 m/s at 1 m/s: nothing, in double precision).
 SPEED_EPS = 1e-8
 
 FRICTION_CORRELATIONS = ("laminar", "blasius", "swamee_jain", "haaland", "colebrook")
@@ -46,7 +46,8 @@ class _PV:
 
 
 def _speed(*components: Any) -> Any:
-    return ca.sqrt(sum(c ** 2 for c in components) + SPEED_EPS ** 2)
+    vv = sum(c ** 2 for c in components)
+    return vv / ca.sqrt(vv + SPEED_EPS ** 2)
 
 
 def _quad_drag(k: Any, v: Any, signed: bool) -> Any:

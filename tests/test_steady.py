@@ -81,8 +81,7 @@ def test_rhs_is_zero_at_trim():
         for dim in (1, 2, 3):
             ss = S.trim_hover(P, 7.0, dim=dim)
             f = models(P).dynamics(f"jetpack_{dim}d")
-            # 1e-8: the smoothed |v| (models.SPEED_EPS) biases the 'speed' thrust by ṁ·1e-8 N
-            assert np.abs(np.array(f(ss.x0, ss.u0, P.vector())[0])).max() < 1e-8
+            assert np.abs(np.array(f(ss.x0, ss.u0, P.vector())[0])).max() < 1e-10
         for dim in (2, 3):
             ss = S.trim_cruise(P, 10.0, 15.0, dim=dim)
             xdot = np.array(models(P).dynamics(f"jetpack_{dim}d")(ss.x0, ss.u0, P.vector())[0]).ravel()
