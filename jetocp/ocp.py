@@ -1,0 +1,1173 @@
+"""Trajectory optimisation (SPEC §9): minimum-energy take-off, transitions and co-design.
+
+Built on the free-flight model Functions of :mod:`jetocp.models` (the same ones the simulator
+uses), transcribed into one NLP and solved by IPOPT through CasADi with exact Hessians.
+
+* Every model input (ṁ, α, ψ) becomes a state and its rate the control, so pump-rate and
+  vectoring-rate limits are plain bounds and the optimal flow is continuous.
+* Transcriptions (:class:`Transcription`): direct multiple shooting with RK4 (SX, inlined) or
+  CVODES steps (MX), and direct collocation (Legendre or Radau points of a chosen degree).
+* The model parameter vector ``p`` (``Parameters.vector()``) and the objective weights are NLP
+  parameters, and every bound (altitude, flow, rate, T range, sizing limits) is a solver input,
+  so :meth:`TrajectoryProblem.solve` re-solves with new numbers without rebuilding (warm start).
+* Co-design: D1, D2 become decision variables substituted into ``p``, with the sizing conditions
+  of Chapter 5 imposed at the final hover.
+
+Time is normalised: τ = t/T ∈ [0, 1], so a free final time T is one more decision variable.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from . import steady
+from .errors import InputError, SolverError
+from .models import INPUT_NAMES, STATE_NAMES, UNITS, models
+from .params import Parameters, numeric_names
+
+__all__ = [
+    "Transcription", "OCPSpec", "CodesignSpec", "TrajectoryProblem", "OCPResult",
+    "optimise_trajectory", "resimulate", "check_feasible", "codesign_grid", "METHODS",
+    "INTEGRATORS", "SCHEMES", "OBJECTIVES", "MODELS", "compare_with_simulation",
+    "settling_time", "sizing_at_hover", "sizing_ok",
+]
+
+METHODS = ("multiple_shooting", "collocation")
+INTEGRATORS = ("rk4", "cvodes")
+SCHEMES = ("legendre", "radau")
+OBJECTIVES = ("energy", "time", "mixed")
+MODELS = ("jetpack_1d", "jetpack_2d", "jetpack_3d")
+STARTS = ("surface_rest", "hover")
+ENDS = ("hover", "cruise")
+
+
+def _opt(default: Any, unit: str, doc: str, *, lo: float = -math.inf, hi: float = math.inf,
+         choices: tuple[str, ...] | None = None, key: str | None = None, deg: bool = False,
+         integer: bool = False) -> Any:
+    """A field whose metadata drives the scenario keys, the checks and the docs."""
+    return field(default=default, metadata=dict(unit=unit, doc=doc, lo=lo, hi=hi,
+                                                choices=choices, key=key, deg=deg,
+                                                integer=integer))
+
+
+def _scenario_key(f: dataclasses.Field) -> str:
+    md = f.metadata
+    if md["key"]:
+        return md["key"]
+    if md["choices"] is not None or md["unit"] in ("-", ""):
+        return f.name
+    suffix = {"m": "_m", "m/s": "_m_s", "kg/s": "_kg_s", "kg/s^2": "_kg_s2", "s": "_s",
+              "W": "_W", "Pa": "_Pa", "rad": "_deg", "rad/s": "_deg_s"}[md["unit"]]
+    return f.name + suffix
+
+
+class _Spec:
+    """Validation and scenario (de)serialisation shared by the option dataclasses."""
+
+    _table = ""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            md, v = f.metadata, getattr(self, f.name)
+            where = f"[{self._table}] {_scenario_key(f)}"
+            if md["choices"] is not None:
+                if v not in md["choices"]:
+                    raise InputError(f"{where} = {v!r}: expected one of "
+                                     f"{', '.join(repr(c) for c in md['choices'])}")
+                continue
+            if isinstance(v, tuple):
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise InputError(f"{where} = {v!r}: expected a number ({md['unit']})")
+            if math.isnan(v):
+                raise InputError(f"{where} = {v!r}: not a number")
+            if md["integer"] and v != int(v):
+                raise InputError(f"{where} = {v!r}: expected an integer")
+            if not md["lo"] <= v <= md["hi"]:
+                scale = 180 / math.pi if md["deg"] else 1.0
+                raise InputError(f"{where} = {v * scale:g}: out of range, expected "
+                                 f"[{md['lo'] * scale:g}, {md['hi'] * scale:g}]")
+
+    @classmethod
+    def keys(cls) -> list[str]:
+        return [_scenario_key(f) for f in dataclasses.fields(cls)]
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any], where: str = "") -> "_Spec":
+        """Build from a scenario table (keys with unit suffixes; angles in degrees)."""
+        from .scenario import check_keys
+        check_keys(table, cls.keys(), f"{where} [{cls._table}]".strip())
+        kw: dict[str, Any] = {}
+        for f in dataclasses.fields(cls):
+            k = _scenario_key(f)
+            if k in table:
+                v = table[k]
+                if f.metadata["deg"]:
+                    if isinstance(v, bool) or not isinstance(v, (int, float)):
+                        raise InputError(f"{where} [{cls._table}] {k} = {v!r}: expected degrees")
+                    v = math.radians(v)
+                if isinstance(f.default, tuple):
+                    v = tuple(v) if isinstance(v, (list, tuple)) else (v,)
+                kw[f.name] = v
+        return cls(**kw)
+
+    def replace(self, **kw: Any) -> "_Spec":
+        return dataclasses.replace(self, **kw)
+
+
+@dataclass(frozen=True)
+class Transcription(_Spec):
+    """How the continuous problem becomes an NLP."""
+
+    _table = "transcription"
+    method: str = _opt("collocation", "-", "direct 'collocation' or 'multiple_shooting'",
+                       choices=METHODS)
+    N: int = _opt(100, "-", "number of control intervals", lo=2, hi=5000, integer=True)
+    scheme: str = _opt("legendre", "-", "collocation points: 'legendre' (Gauss, order 2d) or "
+                       "'radau' (order 2d-1, stiffly accurate)", choices=SCHEMES)
+    degree: int = _opt(3, "-", "collocation polynomial degree", lo=1, hi=9, integer=True)
+    integrator: str = _opt("rk4", "-", "multiple-shooting step: 'rk4' (fixed steps, inlined) or "
+                           "'cvodes' (adaptive BDF, MX)", choices=INTEGRATORS)
+    substeps: int = _opt(2, "-", "RK4 steps per interval (multiple shooting)", lo=1, hi=100,
+                         integer=True)
+    tol: float = _opt(1e-8, "-", "IPOPT convergence tolerance", lo=1e-14, hi=1e-2)
+    max_iter: int = _opt(3000, "-", "IPOPT iteration limit", lo=1, hi=100000, integer=True)
+
+
+@dataclass(frozen=True)
+class OCPSpec(_Spec):
+    """The continuous optimal-control problem: model, boundary conditions, bounds, objective."""
+
+    _table = "ocp"
+    model: str = _opt("jetpack_1d", "-", "dynamics: jetpack_1d (z, v_z), jetpack_2d (+x, v_x, α) "
+                      "or jetpack_3d (+y, v_y, ψ)", choices=MODELS)
+    start: str = _opt("surface_rest", "-", "'surface_rest': at rest on the water, thrust = weight "
+                      "(ṁ = take-off flow, Eq 3.50); 'hover': hovering at z0", choices=STARTS)
+    end: str = _opt("hover", "-", "'hover' at rest at z_f (ṁ = hover flow, Eq 3.16) or 'cruise': "
+                    "level flight at v_f, z_f (steady, all accelerations zero)", choices=ENDS)
+    z0: float = _opt(0.0, "m", "start altitude of a 'hover' start", lo=0, hi=1000)
+    z_f: float = _opt(10.0, "m", "final altitude", lo=0, hi=1000)
+    v_f: float = _opt(15.0, "m/s", "final horizontal speed of a 'cruise' end", lo=0, hi=200)
+    heading_f: float = _opt(math.radians(20.0), "rad", "3D: final direction of travel and yaw ψ(T)",
+                            lo=-math.pi, hi=math.pi, deg=True)
+    psi0: float = _opt(0.0, "rad", "3D: initial yaw ψ(0)", lo=-math.pi, hi=math.pi, deg=True)
+    mdot_min: float = _opt(0.0, "kg/s", "lower pump-flow bound (thrust grows with ṁ², so ṁ < 0 "
+                           "must be excluded)", lo=0, hi=5000)
+    mdot_max: float = _opt(116.0, "kg/s", "upper pump-flow bound (Sec 6.2.4)", lo=0, hi=5000)
+    mdot_rate_max: float = _opt(50.0, "kg/s^2", "pump-rate limit |dṁ/dt|", lo=0, hi=1e5)
+    alpha_max: float = _opt(math.radians(45.0), "rad", "thrust-vector angle limit |α|",
+                            lo=0, hi=math.pi / 2, deg=True)
+    alpha_rate_max: float = _opt(math.radians(30.0), "rad/s", "vectoring-rate limit |dα/dt|",
+                                 lo=0, hi=100, deg=True)
+    psi_rate_max: float = _opt(math.radians(30.0), "rad/s", "yaw-rate limit |dψ/dt|",
+                               lo=0, hi=100, deg=True)
+    z_min: float = _opt(0.0, "m", "lowest altitude (the water surface)", lo=-10, hi=1000)
+    v_max: float = _opt(60.0, "m/s", "bound on every velocity component (keeps the NLP bounded)",
+                        lo=0.1, hi=1000)
+    T_min: float = _opt(1.0, "s", "shortest final time", lo=0, hi=1e5)
+    T_max: float = _opt(60.0, "s", "longest final time (T_min = T_max: fixed time)", lo=0, hi=1e5)
+    T_guess: float = _opt(8.0, "s", "initial guess of the final time", lo=1e-3, hi=1e5)
+    jet_velocity_max: float = _opt(math.inf, "m/s", "path limit on the jet velocity of the "
+                                   "hydraulics (ṁ/(ρ n A2)); inf = none", lo=0, hi=math.inf)
+    minimise: str = _opt("energy", "-", "'energy' ∫ṁ g h_pump dt (Eq 3.36), 'time' T, or "
+                         "'mixed' energy + time_price·T", choices=OBJECTIVES)
+    time_price: float = _opt(20e3, "W", "'mixed': price of one second in J (an equivalent power)",
+                             lo=0, hi=1e9)
+    guess: str = _opt("smooth", "-", "initial guess: 'smooth' (cubic climb between the boundary "
+                      "states) or 'simulation' (the closed-loop run of [compare] scenario)",
+                      choices=("smooth", "simulation"))
+
+
+@dataclass(frozen=True)
+class CodesignSpec(_Spec):
+    """D1, D2 (and a list of nozzle counts) chosen with the trajectory, sized at the final hover
+    by the conditions of Sec 5.3 (SPEC §8)."""
+
+    _table = "codesign"
+    D1_min: float = _opt(0.08, "m", "smallest hose diameter", lo=1e-3, hi=1)
+    D1_max: float = _opt(0.15, "m", "largest hose diameter", lo=1e-3, hi=1)
+    D2_min: float = _opt(0.03, "m", "smallest nozzle diameter", lo=1e-3, hi=1)
+    D2_max: float = _opt(0.08, "m", "largest nozzle diameter", lo=1e-3, hi=1)
+    nozzles: tuple = _opt((2,), "-", "nozzle counts to try (the best one is reported)")
+    jet_velocity_max: float = _opt(15.0, "m/s", "primary condition: jet velocity at hover",
+                                   lo=0, hi=1e3)
+    hose_velocity_max: float = _opt(7.5, "m/s", "primary condition: hose velocity at hover",
+                                    lo=0, hi=1e3)
+    weight_ratio_min: float = _opt(1.5, "-", "secondary: net weight / lifted-water weight",
+                                   lo=0, hi=100)
+    pressure_abs_max: float = _opt(4e5, "Pa", "secondary: absolute pump pressure", lo=0, hi=1e8)
+    reynolds_min: float = _opt(6e4, "-", "secondary: hose Reynolds number", lo=0, hi=1e9)
+    grid_D1: int = _opt(6, "-", "grid points in D1 for the grid comparison (0: none)", lo=0,
+                        hi=200, integer=True)
+    grid_D2: int = _opt(6, "-", "grid points in D2 for the grid comparison", lo=0, hi=200,
+                        integer=True)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for n in self.nozzles:
+            if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 8:
+                raise InputError(f"[codesign] nozzles: {n!r} is not an integer in [1, 8]")
+        if self.D1_min > self.D1_max or self.D2_min > self.D2_max:
+            raise InputError("[codesign]: empty diameter range (D1_min_m > D1_max_m or "
+                             "D2_min_m > D2_max_m)")
+
+
+# ---------------------------------------------------------------------------------------------
+def _pidx(name: str) -> int:
+    return numeric_names().index(name)
+
+
+@dataclass
+class _Model:
+    """The augmented dynamics of one model: states = model states + model inputs, controls = the
+    input rates. Built from the free-flight RHS (the water surface is the bound z >= z_min)."""
+
+    name: str
+    f: ca.Function          # (x, u, p) -> xdot
+    power: ca.Function      # (x, p) -> hydraulic pump power [W], Eq 3.36
+    acc: ca.Function        # (x, p) -> accelerations
+    hyd: ca.Function        # (x, p) -> hydraulics outputs at the state
+    mass: ca.Function       # (x, p) -> m
+    state_names: list[str]
+    control_names: list[str]
+    n_phys: int             # number of physical states
+    iz: int                 # index of z
+    iv: list[int]           # indices of the velocities
+
+
+def _augmented(params: Parameters, name: str, surface: bool = False) -> _Model:
+    M = models(params)
+    rhs = M.dynamics(name if surface else name + "_free")
+    phys, inputs = STATE_NAMES[name], INPUT_NAMES[name]
+    nphys, nin = len(phys), len(inputs)
+    x = ca.SX.sym("x", nphys + nin)
+    u = ca.SX.sym("u", nin)
+    p = ca.SX.sym("p", len(numeric_names()))
+    out = rhs(x=x[:nphys], u=x[nphys:], p=p)
+    xdot = ca.vertcat(out["xdot"], u)
+    iz = phys.index("z")
+    iv = [i for i, s in enumerate(phys) if s.startswith("v_")]
+    speed = ca.sqrt(sum(x[i] ** 2 for i in iv))
+    h = M.hydraulics(mdot=x[nphys], z=x[iz], v_i=0, p=p)
+    hyd = ca.Function("hyd", [x, p], [h["vj"], h["vh"], h["Re"], h["p_abs"], h["P_hyd"]],
+                      ["x", "p"], ["vj", "vh", "Re", "p_abs", "P_hyd"])
+    del speed
+    return _Model(
+        name=name + ("" if not surface else "_surface"),
+        f=ca.Function("f", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"]),
+        power=ca.Function("power", [x, p], [h["P_hyd"]], ["x", "p"], ["P_hyd"]),
+        acc=ca.Function("acc", [x, p], [out["acc"]], ["x", "p"], ["acc"]),
+        hyd=hyd, mass=ca.Function("m", [x, p], [out["m"]], ["x", "p"], ["m"]),
+        state_names=list(phys) + list(inputs), control_names=[f"{s}_rate" for s in inputs],
+        n_phys=nphys, iz=iz, iv=iv)
+
+
+def _units(name: str) -> str:
+    if name.endswith("_rate"):
+        return UNITS[name[:-5]] + "/s"
+    return UNITS[name]
+
+
+@dataclass
+class _Boundary:
+    """Numeric boundary values and which equilibrium residuals are imposed."""
+
+    x0: np.ndarray          # full start state (NaN = free)
+    xf: np.ndarray          # full end state (NaN = free)
+    eq0: list[int] = field(default_factory=list)    # acc components = 0 at start
+    eqf_dir: np.ndarray | None = None               # end: rows of a matrix R, R·acc = 0
+    guess0: np.ndarray | None = None                # full numeric start state for the guess
+    guessf: np.ndarray | None = None
+
+
+def _boundary(params: Parameters, spec: OCPSpec) -> _Boundary:
+    """Start/end states. Flows (and α at a cruise end) are *not* fixed: the equilibrium residual
+    fixes them, which stays exact when D1, D2 are decision variables (co-design)."""
+    name = spec.model
+    phys, inputs = STATE_NAMES[name], INPUT_NAMES[name]
+    n = len(phys) + len(inputs)
+    idx = {s: i for i, s in enumerate(phys + inputs)}
+    dim = int(name[-2])
+    nan = np.full(n, np.nan)
+    x0, xf = nan.copy(), nan.copy()
+    # start: at rest, zero vectoring
+    for s in phys:
+        x0[idx[s]] = 0.0
+    x0[idx["z"]] = spec.z0 if spec.start == "hover" else 0.0
+    if dim >= 2:
+        x0[idx["alpha"]] = 0.0
+    if dim == 3:
+        x0[idx["psi"]] = spec.psi0
+    eq0 = [dim - 1]           # the vertical acceleration (acc = [a_x, (a_y,) a_z])
+    g0 = x0.copy()
+    g0[idx["mdot"]] = steady.hover_mdot(params, float(x0[idx["z"]]))
+    # end: at z_f, x and y free, velocities fixed; the flow (and α) from the equilibrium
+    xf[idx["z"]] = spec.z_f
+    for s in phys:
+        if s.startswith("v_"):
+            xf[idx[s]] = 0.0
+    if dim >= 2:
+        xf[idx["alpha"]] = 0.0
+    if dim == 3:
+        xf[idx["psi"]] = spec.heading_f
+    if spec.end == "hover":
+        R = np.zeros((1, dim))
+        R[0, dim - 1] = 1.0
+        mdot_f, alpha_f = steady.hover_mdot(params, spec.z_f), 0.0
+    else:
+        if dim == 1:
+            raise InputError("[ocp] end = 'cruise' needs model = 'jetpack_2d' or 'jetpack_3d'")
+        mdot_f, alpha_f = _cruise(params, spec.z_f, spec.v_f)
+        xf[idx["alpha"]] = np.nan
+        if dim == 2:
+            xf[idx["v_x"]] = spec.v_f
+            R = np.eye(2)
+        else:
+            c, s_ = math.cos(spec.heading_f), math.sin(spec.heading_f)
+            xf[idx["v_x"]], xf[idx["v_y"]] = spec.v_f * c, spec.v_f * s_
+            # along-track and vertical balance; the cross-track one holds identically once the
+            # thrust points along the travel direction (ψ(T) = heading), so imposing it too would
+            # make the constraint Jacobian rank-deficient.
+            R = np.array([[c, s_, 0.0], [0.0, 0.0, 1.0]])
+    gf = xf.copy()
+    gf[idx["mdot"]] = mdot_f
+    if dim >= 2:
+        gf[idx["alpha"]] = alpha_f
+    return _Boundary(x0=x0, xf=xf, eq0=eq0, eqf_dir=R, guess0=g0, guessf=gf)
+
+
+def _cruise(params: Parameters, z: float, v: float) -> tuple[float, float]:
+    if v == 0:
+        return steady.hover_mdot(params, z), 0.0
+    return steady.cruise_from_speed(params, z, v)
+
+
+# ---------------------------------------------------------------------------------------------
+def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None = None) -> None:
+    """Reject problems that cannot have a solution, naming the constraint that makes them
+    impossible (decided from the steady states and the bounds before any solve)."""
+    if tr is not None and tr.N < 2:
+        raise InputError(f"[transcription] N = {tr.N}: at least 2 intervals are needed")
+    if spec.T_min > spec.T_max:
+        raise InputError(f"[ocp] T range is empty: T_min_s = {spec.T_min:g} > "
+                         f"T_max_s = {spec.T_max:g}")
+    if spec.mdot_min > spec.mdot_max:
+        raise InputError(f"[ocp] flow range is empty: mdot_min_kg_s = {spec.mdot_min:g} > "
+                         f"mdot_max_kg_s = {spec.mdot_max:g}")
+    if spec.z_f < spec.z_min or (spec.start == "hover" and spec.z0 < spec.z_min):
+        raise InputError(f"[ocp] z_f_m = {spec.z_f:g} (or z0_m) is below z_min_m = "
+                         f"{spec.z_min:g}")
+    if spec.start == "surface_rest" and spec.z_min > 0:
+        raise InputError(f"[ocp] start = 'surface_rest' is at z = 0, below z_min_m = "
+                         f"{spec.z_min:g}")
+    if spec.end == "cruise" and spec.model == "jetpack_1d":
+        raise InputError("[ocp] end = 'cruise' needs model = 'jetpack_2d' or 'jetpack_3d'")
+    b = _boundary(params, spec)
+    M = models(params)
+    p = params.vector()
+    mdot_i = STATE_NAMES[spec.model].__len__()
+    m0, mf = float(b.guess0[mdot_i]), float(b.guessf[mdot_i])
+    what0 = "take-off flow (thrust = weight on the surface, Eq 3.50)" \
+        if spec.start == "surface_rest" else f"hover flow at z0 = {spec.z0:g} m (Eq 3.16)"
+    whatf = f"hover flow at z_f = {spec.z_f:g} m (Eq 3.16)" if spec.end == "hover" else \
+        f"cruise flow at {spec.v_f:g} m/s, z_f = {spec.z_f:g} m"
+    for m, what in ((m0, what0), (mf, whatf)):
+        if m > spec.mdot_max:
+            raise InputError(f"end state unreachable: the {what} is {m:.2f} kg/s > "
+                             f"mdot_max_kg_s = {spec.mdot_max:g}")
+        if m < spec.mdot_min:
+            raise InputError(f"end state unreachable: the {what} is {m:.2f} kg/s < "
+                             f"mdot_min_kg_s = {spec.mdot_min:g}")
+        vj = float(M.hydraulics(mdot=m, z=0, v_i=0, p=p)["vj"])
+        if vj > spec.jet_velocity_max:
+            raise InputError(f"end state unreachable: the {what} ({m:.2f} kg/s) needs a jet "
+                             f"velocity of {vj:.2f} m/s > jet_velocity_max_m_s = "
+                             f"{spec.jet_velocity_max:g}")
+    if spec.end == "hover" and spec.z_f > (spec.z0 if spec.start == "hover" else 0.0):
+        # climbing needs thrust above the final weight at some point
+        cap = spec.mdot_max
+        if np.isfinite(spec.jet_velocity_max):
+            A_jet = float(M.areas(p)[2])
+            cap = min(cap, spec.jet_velocity_max * params.env.rho * A_jet)
+        if cap <= mf * (1 + 1e-9):
+            raise InputError(f"end state unreachable: climbing to z_f = {spec.z_f:g} m needs a "
+                             f"flow above the hover flow {mf:.2f} kg/s, but the flow is capped at "
+                             f"{cap:.2f} kg/s (mdot_max_kg_s / jet_velocity_max_m_s)")
+    if spec.mdot_rate_max <= 0 and abs(mf - m0) > 0:
+        raise InputError(f"end state unreachable: mdot_rate_max_kg_s2 = 0 but the flow must "
+                         f"change from {m0:.2f} to {mf:.2f} kg/s")
+    if spec.mdot_rate_max > 0:
+        t_ramp = abs(mf - m0) / spec.mdot_rate_max
+        if t_ramp > spec.T_max:
+            raise InputError(f"end state unreachable: changing the flow from {m0:.2f} to "
+                             f"{mf:.2f} kg/s at mdot_rate_max_kg_s2 = {spec.mdot_rate_max:g} "
+                             f"takes {t_ramp:.2f} s > T_max_s = {spec.T_max:g}")
+    if spec.model != "jetpack_1d":
+        a_idx = mdot_i + 1
+        af = float(b.guessf[a_idx])
+        if abs(af) > spec.alpha_max:
+            raise InputError(f"end state unreachable: the cruise needs α = {math.degrees(af):.2f}"
+                             f"° > alpha_max_deg = {math.degrees(spec.alpha_max):g}")
+        if spec.end == "cruise" and spec.v_f > spec.v_max:
+            raise InputError(f"[ocp] v_f_m_s = {spec.v_f:g} > v_max_m_s = {spec.v_max:g}")
+
+
+# ---------------------------------------------------------------------------------------------
+@dataclass
+class OCPResult:
+    """An optimal trajectory with its solver statistics and verification.
+
+    ``states`` and ``signals`` are sampled at the N+1 grid nodes ``t``; ``controls`` are the
+    piecewise-constant input rates on the N intervals (value k holds on [t_k, t_k+1)).
+    A result with ``success`` False is kept for diagnosis only (the CLI exits 3)."""
+
+    status: str
+    success: bool
+    iterations: int
+    solve_time_s: float
+    build_time_s: float
+    t: np.ndarray
+    states: dict[str, np.ndarray]
+    controls: dict[str, np.ndarray]
+    signals: dict[str, np.ndarray]
+    final_time_s: float
+    energy_J: float
+    objective: float
+    design: dict[str, float] = field(default_factory=dict)
+    transcription: Transcription | None = None
+    spec: OCPSpec | None = None
+    params: Parameters | None = None
+    verification: dict[str, Any] = field(default_factory=dict)
+    w: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+
+    @property
+    def peak_mass_flow_kg_s(self) -> float:
+        return float(np.max(self.states["mdot"]))
+
+    @property
+    def peak_power_W(self) -> float:
+        return float(np.max(self.signals["pump_power_W"]))
+
+    @property
+    def resim_final_error(self) -> float | None:
+        return self.verification.get("resim_final_error")
+
+    def summary(self) -> dict[str, Any]:
+        """The result.json content (SI units, keys with unit suffixes)."""
+        d: dict[str, Any] = dict(
+            status=self.status, success=self.success, energy_J=self.energy_J,
+            final_time_s=self.final_time_s, peak_mass_flow_kg_s=self.peak_mass_flow_kg_s,
+            peak_power_W=self.peak_power_W, objective=self.objective,
+            iterations=self.iterations, solve_time_s=self.solve_time_s,
+            build_time_s=self.build_time_s, resim_final_error=self.resim_final_error)
+        if self.design:
+            d["design"] = dict(self.design)
+        if self.transcription is not None:
+            d["transcription"] = dataclasses.asdict(self.transcription)
+        if self.spec is not None:
+            d["ocp"] = {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                        for k, v in dataclasses.asdict(self.spec).items()}
+        if self.params is not None:
+            d["preset"] = self.params.name
+        d["verification"] = {k: v for k, v in self.verification.items()
+                             if not isinstance(v, (np.ndarray, dict)) or k == "mesh"}
+        return d
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Columns of trajectory.csv (node values; controls repeated at the last node)."""
+        cols: dict[str, np.ndarray] = {"t_s": self.t}
+        for k, v in self.states.items():
+            cols[f"{k}_{_unit_suffix(_units(k))}"] = v
+        for k, v in self.controls.items():
+            cols[f"{k}_{_unit_suffix(_units(k))}"] = np.append(v, v[-1])
+        for k, v in self.signals.items():
+            cols[k] = v
+        return cols
+
+    def plot(self, path: str | None = None, others: Sequence[tuple[str, Any]] = ()) -> Any:
+        """Altitude, flow and pump power vs time (plus optional (label, SimResult-like) overlays
+        with ``.t`` and ``.signals['z_m','mdot_kg_s','pump_power_W']``)."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+        ax[0].plot(self.t, self.states["z"], label="optimal")
+        ax[1].plot(self.t, self.states["mdot"], label="optimal")
+        ax[2].plot(self.t, self.signals["pump_power_W"] / 1e3, label="optimal")
+        for label, sim in others:
+            ax[0].plot(sim.t, sim.signals["z_m"], "--", label=label)
+            ax[1].plot(sim.t, sim.signals["mdot_kg_s"], "--", label=label)
+            ax[2].plot(sim.t, np.asarray(sim.signals["pump_power_W"]) / 1e3, "--", label=label)
+        ax[0].set_ylabel("altitude z [m]")
+        ax[1].set_ylabel("pump flow ṁ [kg/s]")
+        ax[2].set_ylabel("pump power [kW]")
+        ax[2].set_xlabel("time [s]")
+        for a in ax:
+            a.grid(True, alpha=0.3)
+            a.legend(loc="best")
+        fig.suptitle(f"{self.spec.model if self.spec else ''}: E = {self.energy_J / 1e3:.1f} kJ, "
+                     f"T = {self.final_time_s:.2f} s")
+        fig.tight_layout()
+        if path:
+            fig.savefig(path, dpi=110)
+            plt.close(fig)
+        return fig
+
+
+def _unit_suffix(u: str) -> str:
+    return {"m": "m", "m/s": "m_s", "kg/s": "kg_s", "rad": "rad", "kg/s/s": "kg_s2",
+            "rad/s": "rad_s", "m/s/s": "m_s2"}.get(u, u.replace("/", "_"))
+
+
+# ---------------------------------------------------------------------------------------------
+class TrajectoryProblem:
+    """One transcribed OCP, built once and solvable many times.
+
+    >>> prob = TrajectoryProblem(thesis(), OCPSpec(), Transcription(N=100))
+    >>> r1 = prob.solve()                                  # build + cold solve
+    >>> r2 = prob.solve(spec=prob.spec.replace(z_f=12.0), warm=r1)  # same NLP, new numbers
+
+    What may change between solves without a rebuild: every numeric field of :class:`OCPSpec`
+    and :class:`CodesignSpec` (bounds, altitudes, limits, weights) and every numeric parameter
+    (``Parameters.vector()``). Structural fields (model, start, end, whether a jet-velocity path
+    limit exists, co-design on/off, the conventions) need a new problem.
+    """
+
+    def __init__(self, params: Parameters, spec: OCPSpec | None = None,
+                 transcription: Transcription | None = None,
+                 codesign: CodesignSpec | None = None):
+        self.params = params
+        self.spec = spec or OCPSpec()
+        self.tr = transcription or Transcription()
+        self.codesign = codesign
+        check_feasible(params, self.spec, self.tr)
+        self.model = _augmented(params, self.spec.model)
+        self._solvers: dict[bool, Any] = {}
+        t0 = time.perf_counter()
+        self._build()
+        self.build_time_s = time.perf_counter() - t0
+
+    # -- structure ------------------------------------------------------------------------
+    def _structure(self, spec: OCPSpec, codesign: CodesignSpec | None) -> tuple:
+        return (spec.model, spec.start, spec.end, math.isfinite(spec.jet_velocity_max),
+                codesign is not None, spec.minimise == "time")
+
+    def _scales(self) -> tuple[np.ndarray, np.ndarray, float]:
+        s, names = self.spec, self.model.state_names
+        xs = np.ones(len(names))
+        for i, n in enumerate(names):
+            if n in ("x", "y"):
+                xs[i] = max(10.0, s.v_f * s.T_guess / 2 if s.end == "cruise" else 10.0)
+            elif n == "z":
+                xs[i] = max(s.z_f, s.z0, 1.0)
+            elif n.startswith("v_"):
+                xs[i] = max(s.v_f if s.end == "cruise" else 0.0, 5.0)
+            elif n == "mdot":
+                xs[i] = max(s.mdot_max / 2, 1.0) if math.isfinite(s.mdot_max) else 50.0
+            else:
+                xs[i] = 0.5
+        us = np.array([max(s.mdot_rate_max, 1.0)] + [0.5] * (len(self.model.control_names) - 1))
+        return xs, us, s.T_guess
+
+    def _build(self) -> None:
+        tr, spec, mdl = self.tr, self.spec, self.model
+        cvodes = tr.method == "multiple_shooting" and tr.integrator == "cvodes"
+        S = ca.MX if cvodes else ca.SX
+        nx, nu, N = len(mdl.state_names), len(mdl.control_names), tr.N
+        xs, us, Ts = self._scales()
+        self._xs, self._us, self._Ts = xs, us, Ts
+        np_ = len(numeric_names())
+        d = tr.degree if tr.method == "collocation" else 0
+        Xs = S.sym("X", nx, N + 1)
+        Us = S.sym("U", nu, N)
+        Xcs = S.sym("Xc", nx, d * N) if d else S(nx, 0)
+        Tv = S.sym("T")
+        design_names = ["D1", "D2"] if self.codesign is not None else []
+        self._dscale = np.array([0.1] * len(design_names))
+        Dv = S.sym("D", len(design_names))
+        Pm = S.sym("p", np_)
+        W = S.sym("wts", 2)           # (energy weight, time weight [J/s])
+        p_used = Pm
+        if design_names:
+            parts = [Pm[i] for i in range(np_)]
+            parts[_pidx("jetpack.D1")] = Dv[0] * self._dscale[0]
+            parts[_pidx("jetpack.D2")] = Dv[1] * self._dscale[1]
+            p_used = ca.vertcat(*parts)
+        xsD, usD = ca.DM(xs), ca.DM(us)
+        X = Xs * ca.repmat(xsD, 1, N + 1)
+        U = Us * ca.repmat(usD, 1, N)
+        T = Tv * Ts
+        h = T / N
+        g_blocks: list[tuple[str, Any]] = []
+        # power is scaled so the energy quadrature is O(1)
+        P_ref = float(steady.hover_point(self.params, max(spec.z_f, spec.z0))["pump_power_W"])
+        self._E_ref = P_ref * Ts
+        xa, ua, pa = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", np_)
+        f_aug = ca.Function("faug", [xa, ua, pa], [ca.vertcat(mdl.f(xa, ua, pa),
+                                                              mdl.power(xa, pa) / P_ref)])
+        if tr.method == "multiple_shooting":
+            F = self._interval_map(f_aug, nx, nu, np_, N, cvodes)
+            xn, q = F(X[:, :N], U, ca.repmat(h, 1, N), ca.repmat(p_used, 1, N))
+            gaps = (Xs[:, 1:] - xn / ca.repmat(xsD, 1, N))
+            g_blocks.append(("dynamics", ca.vec(gaps)))
+            E_scaled = ca.sum2(q)
+        else:
+            tau = np.append(0, ca.collocation_points(d, tr.scheme))
+            C = np.zeros((d + 1, d + 1))
+            Dc = np.zeros(d + 1)
+            B = np.zeros(d + 1)
+            for j in range(d + 1):
+                pj = np.poly1d([1.0])
+                for r in range(d + 1):
+                    if r != j:
+                        pj = np.convolve(pj, np.poly1d([1, -tau[r]])) / (tau[j] - tau[r])
+                pj = np.poly1d(pj)
+                Dc[j] = pj(1.0)
+                dp = np.polyder(pj)
+                for r in range(d + 1):
+                    C[j, r] = dp(tau[r])
+                B[j] = np.polyint(pj)(1.0)
+            Xc = Xcs * ca.repmat(xsD, 1, d * N)
+            fm = f_aug.map(d * N)
+            Ucol = ca.repmat(U, d, 1)
+            Ucol = ca.reshape(Ucol, nu, d * N)
+            fc = fm(Xc, Ucol, ca.repmat(p_used, 1, d * N))
+            # collocation equations, in scaled states: Σ_r C[r,j] X_r = h f(X_j)
+            coll, cont = [], []
+            q_all = fc[nx, :]
+            Xnext = Dc[0] * Xs[:, :N]
+            for j in range(1, d + 1):
+                cols = slice(j - 1, d * N, d)
+                acc_ = C[0, j] * Xs[:, :N]
+                for r in range(1, d + 1):
+                    acc_ = acc_ + C[r, j] * Xcs[:, slice(r - 1, d * N, d)]
+                coll.append(acc_ - ca.repmat(h, nx, N) * fc[:nx, cols] / ca.repmat(xsD, 1, N))
+                Xnext = Xnext + Dc[j] * Xcs[:, cols]
+            g_blocks.append(("collocation", ca.vec(ca.vertcat(*coll))))
+            g_blocks.append(("continuity", ca.vec(Xs[:, 1:] - Xnext)))
+            Bw = np.tile(B[1:], N)
+            E_scaled = h * ca.mtimes(q_all, ca.DM(Bw))
+        # boundary equilibria
+        b = _boundary(self.params, spec)
+        acc0 = mdl.acc(X[:, 0], p_used)
+        accf = mdl.acc(X[:, N], p_used)
+        g0 = ca.vertcat(*[acc0[i] for i in b.eq0]) / self.params.env.g
+        gf = ca.mtimes(ca.DM(b.eqf_dir), accf) / self.params.env.g
+        g_blocks.append(("start_equilibrium", g0))
+        g_blocks.append(("end_equilibrium", gf))
+        hydm = mdl.hyd.map(N + 1)
+        if math.isfinite(spec.jet_velocity_max):
+            hy = hydm(X, ca.repmat(p_used, 1, N + 1))
+            g_blocks.append(("jet_velocity", ca.vec(hy[0]) / 10.0))
+        if design_names:
+            hf = mdl.hyd(X[:, N], p_used)
+            m_f = mdl.mass(X[:, N], p_used)
+            m_dry = p_used[_pidx("jetpack.m_dry")]
+            ratio = m_f / (m_f - m_dry)
+            g_blocks.append(("sizing", ca.vertcat(hf[0] / 10, hf[1] / 10, ratio, hf[3] / 1e5,
+                                                  hf[2] / 1e5)))
+        E = E_scaled * P_ref
+        J = (W[0] * E + W[1] * T) / self._E_ref
+        w = ca.vertcat(Tv, ca.vec(Xs), ca.vec(Us), ca.vec(Xcs), Dv)
+        g = ca.vertcat(*[gb for _, gb in g_blocks])
+        self._g_blocks = [(n, gb.shape[0]) for n, gb in g_blocks]
+        self._nlp = {"x": w, "f": J, "g": g, "p": ca.vertcat(Pm, W)}
+        self._aux = ca.Function("aux", [w, ca.vertcat(Pm, W)], [E, T, p_used])
+        self._shapes = dict(nx=nx, nu=nu, N=N, d=d, nd=len(design_names))
+        self._design_names = design_names
+        self._boundary_cache = b
+        self._make_solver(warm=False)
+
+    def _interval_map(self, f_aug: ca.Function, nx: int, nu: int, np_: int, N: int,
+                      cvodes: bool) -> ca.Function:
+        """One multiple-shooting interval (x, u, h, p) -> (x_next, ∫P/P_ref dt), mapped over N."""
+        tr = self.tr
+        x, u, hh, p = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h"), \
+            ca.SX.sym("p", np_)
+        if cvodes:
+            xq = f_aug(x, u, p)
+            dae = {"x": x, "p": ca.vertcat(u, hh, p), "ode": hh * xq[:nx], "quad": hh * xq[nx]}
+            I = ca.integrator("I", "cvodes", dae, 0.0, 1.0,
+                              {"abstol": 1e-10, "reltol": 1e-10})
+            xm, um, hm, pm = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h"), \
+                ca.MX.sym("p", np_)
+            r = I(x0=xm, p=ca.vertcat(um, hm, pm))
+            F1 = ca.Function("F", [xm, um, hm, pm], [r["xf"], r["qf"]])
+            return F1.map(N)
+        M = tr.substeps
+        dt = hh / M
+        xk, q = x, 0
+        for _ in range(M):
+            k1 = f_aug(xk, u, p)
+            k2 = f_aug(xk + dt / 2 * k1[:nx], u, p)
+            k3 = f_aug(xk + dt / 2 * k2[:nx], u, p)
+            k4 = f_aug(xk + dt * k3[:nx], u, p)
+            step = dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            xk = xk + step[:nx]
+            q = q + step[nx]
+        return ca.Function("F", [x, u, hh, p], [xk, q]).map(N)
+
+    def _make_solver(self, warm: bool) -> Any:
+        if warm in self._solvers:
+            return self._solvers[warm]
+        opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                                "ipopt.tol": self.tr.tol, "ipopt.max_iter": self.tr.max_iter}
+        if warm:
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                         "ipopt.warm_start_bound_push": 1e-9,
+                         "ipopt.warm_start_bound_frac": 1e-9,
+                         "ipopt.warm_start_slack_bound_push": 1e-9,
+                         "ipopt.warm_start_slack_bound_frac": 1e-9,
+                         "ipopt.warm_start_mult_bound_push": 1e-9})
+        if not warm and self._solvers:
+            pass
+        S = ca.nlpsol("ocp", "ipopt", self._nlp, opts)
+        self._solvers[warm] = S
+        return S
+
+    # -- numbers --------------------------------------------------------------------------
+    def _bounds(self, params: Parameters, spec: OCPSpec, cd: CodesignSpec | None
+                ) -> dict[str, np.ndarray]:
+        sh = self._shapes
+        nx, nu, N, d, nd = sh["nx"], sh["nu"], sh["N"], sh["d"], sh["nd"]
+        names = self.model.state_names
+        lo = np.full(nx, -np.inf)
+        hi = np.full(nx, np.inf)
+        for i, n in enumerate(names):
+            if n == "z":
+                lo[i] = spec.z_min
+            elif n.startswith("v_"):
+                lo[i], hi[i] = -spec.v_max, spec.v_max
+            elif n == "mdot":
+                lo[i], hi[i] = spec.mdot_min, spec.mdot_max
+            elif n == "alpha":
+                lo[i], hi[i] = -spec.alpha_max, spec.alpha_max
+        ulim = np.array([spec.mdot_rate_max, spec.alpha_rate_max, spec.psi_rate_max][:nu])
+        b = _boundary(params, spec)
+        Xlo = np.tile(lo[:, None], (1, N + 1))
+        Xhi = np.tile(hi[:, None], (1, N + 1))
+        for arr in (Xlo, Xhi):
+            m0, mf = ~np.isnan(b.x0), ~np.isnan(b.xf)
+            arr[m0, 0] = b.x0[m0]
+            arr[mf, N] = b.xf[mf]
+        xs, us = self._xs, self._us
+        lbx = [np.array([spec.T_min / self._Ts]), (Xlo / xs[:, None]).ravel(order="F"),
+               np.tile(-ulim / us, N), np.tile(lo / xs, d * N)]
+        ubx = [np.array([spec.T_max / self._Ts]), (Xhi / xs[:, None]).ravel(order="F"),
+               np.tile(ulim / us, N), np.tile(hi / xs, d * N)]
+        if nd:
+            lbx.append(np.array([cd.D1_min, cd.D2_min]) / self._dscale)
+            ubx.append(np.array([cd.D1_max, cd.D2_max]) / self._dscale)
+        lbg, ubg = [], []
+        for name, n in self._g_blocks:
+            if name == "jet_velocity":
+                lbg.append(np.full(n, -np.inf))
+                ubg.append(np.full(n, spec.jet_velocity_max / 10.0))
+            elif name == "sizing":
+                lbg.append(np.array([-np.inf, -np.inf, cd.weight_ratio_min, -np.inf,
+                                     cd.reynolds_min / 1e5]))
+                ubg.append(np.array([cd.jet_velocity_max / 10, cd.hose_velocity_max / 10,
+                                     np.inf, cd.pressure_abs_max / 1e5, np.inf]))
+            else:
+                lbg.append(np.zeros(n))
+                ubg.append(np.zeros(n))
+        if spec.minimise == "energy":
+            wts = [1.0, 0.0]
+        elif spec.minimise == "time":
+            wts = [0.0, self._E_ref / self._Ts]
+        else:
+            wts = [1.0, spec.time_price]
+        return dict(lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=np.concatenate(lbg),
+                    ubg=np.concatenate(ubg), p=np.concatenate([params.vector(), wts]))
+
+    def _guess(self, params: Parameters, spec: OCPSpec, cd: CodesignSpec | None,
+               sim: Any = None) -> np.ndarray:
+        sh = self._shapes
+        nx, nu, N, d, nd = sh["nx"], sh["nu"], sh["N"], sh["d"], sh["nd"]
+        b = _boundary(params, spec)
+        T = float(np.clip(spec.T_guess, spec.T_min, spec.T_max))
+        if sim is not None:
+            # the closed loop's own duration: up to where it has settled at the target
+            zf = float(np.nan_to_num(b.xf[self.model.iz], nan=spec.z_f))
+            ts = settling_time(np.asarray(sim.t), np.asarray(sim.signals["z_m"]), zf)
+            if math.isfinite(ts):
+                T = float(np.clip(ts, spec.T_min, spec.T_max))
+        s = np.linspace(0, 1, N + 1)
+        tau_c = np.append(0, ca.collocation_points(d, self.tr.scheme)) if d else np.array([0.])
+        sc = np.concatenate([(k + tau_c[1:]) / N for k in range(N)]) if d else np.zeros(0)
+
+        def profile(ss: np.ndarray) -> np.ndarray:
+            x = np.zeros((nx, ss.size))
+            smooth = 3 * ss ** 2 - 2 * ss ** 3
+            dsmooth = (6 * ss - 6 * ss ** 2) / T
+            g0, gf = b.guess0, np.where(np.isnan(b.guessf), b.guess0, b.guessf)
+            names = self.model.state_names
+            for i, n in enumerate(names):
+                x[i] = g0[i] + (gf[i] - g0[i]) * smooth
+            # velocities consistent with the positions
+            for pos, vel in (("x", "v_x"), ("y", "v_y"), ("z", "v_z")):
+                if pos in names and vel in names:
+                    ip, iv = names.index(pos), names.index(vel)
+                    if pos == "z" or spec.end != "cruise":
+                        x[iv] = (gf[ip] - g0[ip]) * dsmooth if pos == "z" else x[iv]
+                    if pos != "z" and spec.end == "cruise":
+                        # accelerate to v_f: position is the integral of the smooth speed
+                        x[iv] = gf[iv] * smooth
+                        x[ip] = gf[iv] * T * (ss ** 3 - ss ** 4 / 2)
+            im = names.index("mdot")
+            # flow: keep the climb's thrust margin (a bump) so the guess actually lifts
+            if spec.end == "hover" and gf[names.index("z")] > g0[names.index("z")]:
+                x[im] = g0[im] + (gf[im] - g0[im]) * smooth + 0.15 * gf[im] * np.sin(np.pi * ss)
+                x[im] = np.minimum(x[im], spec.mdot_max)
+            return x
+
+        if sim is not None:
+            Xg = self._from_sim(sim, s * T)
+            Xc = self._from_sim(sim, sc * T) if d else np.zeros((nx, 0))
+            T_eff = T
+        else:
+            Xg, Xc, T_eff = profile(s), (profile(sc) if d else np.zeros((nx, 0))), T
+        U = np.diff(Xg[self.model.n_phys:], axis=1) / (T_eff / N)
+        ulim = np.array([spec.mdot_rate_max, spec.alpha_rate_max, spec.psi_rate_max][:nu])
+        U = np.clip(U, -ulim[:, None], ulim[:, None])
+        parts = [np.array([T_eff / self._Ts]), (Xg / self._xs[:, None]).ravel(order="F"),
+                 (U / self._us[:, None]).ravel(order="F"),
+                 (Xc / self._xs[:, None]).ravel(order="F")]
+        if nd:
+            parts.append(np.array([params.jetpack.D1, params.jetpack.D2]) / self._dscale)
+        return np.concatenate(parts)
+
+    def _from_sim(self, sim: Any, t: np.ndarray) -> np.ndarray:
+        names = self.model.state_names
+        out = np.zeros((len(names), t.size))
+        key = {"z": "z_m", "v_z": "v_z_m_s", "mdot": "mdot_kg_s", "x": "x_m", "y": "y_m",
+               "v_x": "v_x_m_s", "v_y": "v_y_m_s", "alpha": "alpha_rad", "psi": "psi_rad"}
+        for i, n in enumerate(names):
+            sig = sim.signals.get(key[n])
+            if sig is not None:
+                out[i] = np.interp(t, np.asarray(sim.t), np.asarray(sig))
+        iz = names.index("z")
+        out[iz] = np.maximum(out[iz], self.spec.z_min)
+        return out
+
+    # -- solve ----------------------------------------------------------------------------
+    def solve(self, params: Parameters | None = None, spec: OCPSpec | None = None,
+              codesign: CodesignSpec | None = None, warm: "OCPResult | None" = None,
+              guess_sim: Any = None, raise_on_failure: bool = False,
+              verify: bool = True) -> OCPResult:
+        """Solve (or re-solve with new numbers). ``warm``: a previous result whose primal and
+        dual values start a warm-started IPOPT. ``guess_sim``: a simulation result (``.t``,
+        ``.signals``) used as the initial guess. Failure is reported in the result's ``status``
+        (or raised as :class:`SolverError` with ``raise_on_failure``)."""
+        params = params or self.params
+        spec = spec or self.spec
+        cd = codesign if codesign is not None else self.codesign
+        if params.model != self.params.model:
+            raise InputError("changed model conventions need a new TrajectoryProblem")
+        if self._structure(spec, cd) != self._structure(self.spec, self.codesign):
+            raise InputError("the change is structural (model/start/end/path limit/co-design/"
+                             "objective type): build a new TrajectoryProblem")
+        check_feasible(params, spec, self.tr)
+        bnd = self._bounds(params, spec, cd)
+        args: dict[str, Any] = dict(lbx=bnd["lbx"], ubx=bnd["ubx"], lbg=bnd["lbg"],
+                                    ubg=bnd["ubg"], p=bnd["p"])
+        if warm is not None and warm.w is not None:
+            S = self._make_solver(warm=True)
+            args.update(x0=warm.w, lam_x0=warm.lam_x, lam_g0=warm.lam_g)
+        else:
+            S = self._make_solver(warm=False)
+            args["x0"] = self._guess(params, spec, cd, guess_sim)
+        t0 = time.perf_counter()
+        sol = S(**args)
+        wall = time.perf_counter() - t0
+        st = S.stats()
+        res = self._result(sol, st, wall, params, spec, cd)
+        if verify and res.success:
+            res.verification.update(resimulate(res))
+        if raise_on_failure and not res.success:
+            raise SolverError(f"IPOPT: {res.status} after {res.iterations} iterations", res)
+        return res
+
+    def _result(self, sol: Mapping[str, Any], st: Mapping[str, Any], wall: float,
+                params: Parameters, spec: OCPSpec, cd: CodesignSpec | None) -> OCPResult:
+        sh = self._shapes
+        nx, nu, N, d = sh["nx"], sh["nu"], sh["N"], sh["d"]
+        w = np.array(sol["x"]).ravel()
+        pv = np.concatenate([params.vector(), [0.0, 0.0]])
+        E, T, p_used = (np.array(v).ravel() for v in self._aux(w, pv))
+        E, T = float(E[0]), float(T[0])
+        i = 1
+        X = w[i:i + nx * (N + 1)].reshape((nx, N + 1), order="F") * self._xs[:, None]
+        i += nx * (N + 1)
+        U = w[i:i + nu * N].reshape((nu, N), order="F") * self._us[:, None]
+        i += nu * N + nx * d * N
+        design = {}
+        if sh["nd"]:
+            D = w[i:i + 2] * self._dscale
+            design = {"D1_m": float(D[0]), "D2_m": float(D[1]),
+                      "n_nozzles": int(params.jetpack.n_nozzles)}
+        t = np.linspace(0, T, N + 1)
+        states = {n: X[k] for k, n in enumerate(self.model.state_names)}
+        controls = {n: U[k] for k, n in enumerate(self.model.control_names)}
+        hy = self.model.hyd.map(N + 1)(X, ca.repmat(ca.DM(p_used), 1, N + 1))
+        M = models(params)
+        ft = M.dynamics(spec.model + "_free").map(N + 1)(
+            X[:self.model.n_phys], X[self.model.n_phys:], ca.repmat(ca.DM(p_used), 1, N + 1))
+        signals = {"pump_power_W": np.array(hy[4]).ravel(),
+                   "jet_velocity_m_s": np.array(hy[0]).ravel(),
+                   "hose_velocity_m_s": np.array(hy[1]).ravel(),
+                   "pump_pressure_abs_Pa": np.array(hy[3]).ravel(),
+                   "thrust_N": np.array(ft[1]).ravel(), "mass_kg": np.array(ft[2]).ravel()}
+        dt = np.diff(t)
+        signals["energy_J"] = np.concatenate([[0], np.cumsum(
+            0.5 * (signals["pump_power_W"][1:] + signals["pump_power_W"][:-1]) * dt)])
+        status = st.get("return_status", "unknown")
+        success = bool(st.get("success", False))
+        obj = float(np.array(sol["f"]).ravel()[0]) * self._E_ref
+        res = OCPResult(status=status, success=success, iterations=int(st.get("iter_count", -1)),
+                        solve_time_s=wall, build_time_s=self.build_time_s, t=t, states=states,
+                        controls=controls, signals=signals, final_time_s=T, energy_J=E,
+                        objective=obj, design=design, transcription=self.tr, spec=spec,
+                        params=params, w=w, lam_x=np.array(sol["lam_x"]).ravel(),
+                        lam_g=np.array(sol["lam_g"]).ravel())
+        res.verification["target_final_state"] = _target(res, params, spec, p_used)
+        res.verification["p_used"] = p_used
+        return res
+
+
+def _target(res: OCPResult, params: Parameters, spec: OCPSpec, p_used: np.ndarray
+            ) -> np.ndarray:
+    """The end state the problem asked for: the fixed components of the end condition, and the
+    equilibrium flow/angle of that end state (from :mod:`jetocp.steady`, independent of the NLP)."""
+    b = _boundary(params.override({"jetpack.D1": float(p_used[_pidx("jetpack.D1")]),
+                                   "jetpack.D2": float(p_used[_pidx("jetpack.D2")]),
+                                   "jetpack.n_nozzles": int(round(p_used[_pidx(
+                                       "jetpack.n_nozzles")]))}), spec)
+    tgt = b.guessf.copy()
+    names = list(res.states)
+    for k, n in enumerate(names):
+        if np.isnan(tgt[k]):   # free component (x, y): the target is where it ended
+            tgt[k] = res.states[n][-1]
+    return tgt
+
+
+def resimulate(res: OCPResult, rtol: float = 1e-11, atol: float = 1e-11) -> dict[str, Any]:
+    """Re-simulate the optimal control with an independent integrator (scipy DOP853 on the full
+    model *with* the water surface, control held piecewise constant) and compare the final state
+    with the target. ``resim_final_error`` = max over the states of |x_sim(T) - x_target| (SI)."""
+    from scipy.integrate import solve_ivp
+    spec, params = res.spec, res.params
+    p_used = np.asarray(res.verification.get("p_used", params.vector()))
+    mdl = _augmented(params, spec.model, surface=True)
+    nx = len(mdl.state_names)
+    xa, ua = ca.SX.sym("x", nx), ca.SX.sym("u", len(mdl.control_names))
+    fx = ca.Function("fx", [xa, ua], [ca.vertcat(mdl.f(xa, ua, p_used), mdl.power(xa, p_used))])
+    x = np.array([res.states[n][0] for n in mdl.state_names] + [0.0])
+    U = np.array([res.controls[n] for n in mdl.control_names])
+    t = res.t
+    traj = [x[:nx].copy()]
+    nfev = 0
+    for k in range(len(t) - 1):
+        uk = U[:, k]
+        sol = solve_ivp(lambda _t, y: np.array(fx(y[:nx], uk)).ravel(), (t[k], t[k + 1]), x,
+                        method="DOP853", rtol=rtol, atol=atol)
+        if not sol.success:
+            return {"resim_final_error": math.inf, "resim_message": sol.message}
+        nfev += sol.nfev
+        x = sol.y[:, -1]
+        traj.append(x[:nx].copy())
+    tgt = res.verification["target_final_state"]
+    err = np.abs(x[:nx] - tgt)
+    traj = np.array(traj).T
+    dev = float(np.max(np.abs(traj - np.array([res.states[n] for n in mdl.state_names]))))
+    return {"resim_final_error": float(np.max(err)),
+            "resim_final_error_by_state": {n: float(e) for n, e in zip(mdl.state_names, err)},
+            "resim_max_node_deviation": dev,
+            "resim_energy_J": float(x[nx]),
+            "resim_energy_rel_diff": float(abs(x[nx] - res.energy_J) / max(res.energy_J, 1e-12)),
+            "resim_integrator": f"scipy DOP853 rtol={rtol:g} atol={atol:g}, {nfev} RHS calls"}
+
+
+# ---------------------------------------------------------------------------------------------
+def optimise_trajectory(params: Parameters, spec: OCPSpec | None = None,
+                        transcription: Transcription | None = None,
+                        codesign: CodesignSpec | None = None, guess_sim: Any = None,
+                        mesh_check: bool = True) -> OCPResult:
+    """Build, solve, verify (re-simulation and a second mesh of N/2 intervals); raise
+    :class:`SolverError` if IPOPT did not converge. For co-design with several nozzle counts
+    the best count is returned and the others are listed in ``verification['nozzles']``."""
+    spec = spec or OCPSpec()
+    tr = transcription or Transcription()
+    if codesign is not None and len(codesign.nozzles) > 1:
+        best, table = None, []
+        for n in codesign.nozzles:
+            pn = params.override({"jetpack.n_nozzles": n})
+            try:
+                r = optimise_trajectory(pn, spec, tr, codesign.replace(nozzles=(n,)), guess_sim,
+                                        mesh_check)
+            except (SolverError, InputError) as exc:
+                table.append({"n_nozzles": n, "status": str(exc)})
+                continue
+            table.append({"n_nozzles": n, "status": r.status, "energy_J": r.energy_J,
+                          **r.design})
+            if best is None or r.objective < best.objective:
+                best = r
+        if best is None:
+            raise SolverError("co-design: no nozzle count gave a converged solution: "
+                              + "; ".join(f"n={t['n_nozzles']}: {t['status']}" for t in table))
+        best.verification["nozzles"] = table
+        return best
+    if codesign is not None:
+        params = _codesign_start(params, codesign)
+    prob = TrajectoryProblem(params, spec, tr, codesign)
+    res = prob.solve(guess_sim=guess_sim)
+    if not res.success:
+        raise SolverError(f"IPOPT did not converge: {res.status} after {res.iterations} "
+                          f"iterations (no result reported)", res)
+    if mesh_check:
+        tr2 = tr.replace(N=max(2, tr.N // 2))
+        r2 = TrajectoryProblem(params, spec, tr2, codesign).solve(guess_sim=guess_sim,
+                                                                    verify=False)
+        res.verification["mesh"] = {
+            "N": [tr2.N, tr.N], "energy_J": [r2.energy_J, res.energy_J],
+            "final_time_s": [r2.final_time_s, res.final_time_s],
+            "status": [r2.status, res.status],
+            "energy_rel_diff": abs(r2.energy_J - res.energy_J) / res.energy_J}
+    return res
+
+
+def _codesign_start(params: Parameters, cd: CodesignSpec) -> Parameters:
+    """A start point inside the diameter box (the problem is built around these values)."""
+    D1 = min(max(params.jetpack.D1, cd.D1_min), cd.D1_max)
+    D2 = min(max(params.jetpack.D2, cd.D2_min), cd.D2_max, 0.95 * D1)
+    return params.override({"jetpack.D1": D1, "jetpack.D2": D2})
+
+
+def sizing_at_hover(params: Parameters, z: float) -> dict[str, float]:
+    """The Chapter-5 sizing quantities at hover (from :func:`jetocp.steady.hover_point`)."""
+    hp = steady.hover_point(params, z)
+    return dict(jet_velocity_m_s=hp["jet_velocity_m_s"], hose_velocity_m_s=hp["hose_velocity_m_s"],
+                weight_ratio=hp["weight_ratio"], pump_pressure_abs_Pa=hp["pump_pressure_abs_Pa"],
+                reynolds=hp["reynolds"])
+
+
+def sizing_ok(params: Parameters, z: float, cd: CodesignSpec) -> tuple[bool, list[str]]:
+    """Whether a size meets the conditions of :class:`CodesignSpec` at hover, and which fail."""
+    s = sizing_at_hover(params, z)
+    fails = []
+    if s["jet_velocity_m_s"] > cd.jet_velocity_max:
+        fails.append("jet velocity")
+    if s["hose_velocity_m_s"] > cd.hose_velocity_max:
+        fails.append("hose velocity")
+    if s["weight_ratio"] < cd.weight_ratio_min:
+        fails.append("weight ratio")
+    if s["pump_pressure_abs_Pa"] > cd.pressure_abs_max:
+        fails.append("pump pressure")
+    if s["reynolds"] < cd.reynolds_min:
+        fails.append("Reynolds number")
+    return not fails, fails
+
+
+def codesign_grid(params: Parameters, spec: OCPSpec, tr: Transcription, cd: CodesignSpec
+                  ) -> dict[str, Any]:
+    """Solve the trajectory on a grid of sizes (D1 × D2, each nozzle count) that meet the sizing
+    conditions at the final hover; one built problem per nozzle count, re-solved per size with
+    D1, D2 fixed by their bounds. Returns the table and the best point."""
+    rows: list[dict[str, Any]] = []
+    best = None
+    for n in cd.nozzles:
+        pn = _codesign_start(params.override({"jetpack.n_nozzles": n}), cd)
+        prob = None
+        prev = None
+        for D1 in np.linspace(cd.D1_min, cd.D1_max, cd.grid_D1):
+            for D2 in np.linspace(cd.D2_min, cd.D2_max, cd.grid_D2):
+                row: dict[str, Any] = dict(n_nozzles=n, D1_m=float(D1), D2_m=float(D2))
+                if D2 >= D1:
+                    row["status"] = "D2 >= D1"
+                    rows.append(row)
+                    continue
+                pg = pn.override({"jetpack.D1": float(D1), "jetpack.D2": float(D2)})
+                ok, fails = sizing_ok(pg, spec.z_f, cd)
+                if not ok:
+                    row["status"] = "sizing: " + ", ".join(fails)
+                    rows.append(row)
+                    continue
+                cdg = cd.replace(D1_min=float(D1), D1_max=float(D1), D2_min=float(D2),
+                                 D2_max=float(D2))
+                try:
+                    if prob is None:
+                        prob = TrajectoryProblem(pn, spec, tr, cdg)
+                    r = prob.solve(params=pg, codesign=cdg, verify=False)
+                except InputError as exc:
+                    row["status"] = f"rejected: {exc}"
+                    rows.append(row)
+                    continue
+                prev = r
+                row.update(status=r.status, energy_J=r.energy_J, final_time_s=r.final_time_s,
+                           objective=r.objective)
+                rows.append(row)
+                if r.success and (best is None or r.objective < best["objective"]):
+                    best = row
+        del prev
+    return {"rows": rows, "best": best}
+
+
+# ---------------------------------------------------------------------------------------------
+def settling_time(t: np.ndarray, z: np.ndarray, z_f: float, band: float = 0.02) -> float:
+    """First time [s] after which |z - z_f| <= band·z_f for good (inf if never)."""
+    t, z = np.asarray(t, float), np.asarray(z, float)
+    outside = np.flatnonzero(np.abs(z - z_f) > band * max(abs(z_f), 1e-9))
+    if outside.size == 0:
+        return float(t[0])
+    if outside[-1] == t.size - 1:
+        return math.inf
+    return float(t[outside[-1] + 1])
+
+
+def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02) -> dict[str, Any]:
+    """The optimal take-off beside a closed-loop run (``sim.t``, ``sim.signals`` with ``z_m``,
+    ``mdot_kg_s``, ``pump_power_W``) that flies to the same hover.
+
+    The closed-loop run is taken up to its settling time t_s (|z − z_f| ≤ band·z_f for good);
+    its energy is ∫ pump power dt over [0, t_s]. Two optimal numbers are given: the free-time
+    optimum, and the optimum with T fixed to t_s (same duration; a re-solve of the same NLP)."""
+    spec = res.spec
+    t = np.asarray(sim.t, float)
+    z = np.asarray(sim.signals["z_m"], float)
+    P = np.asarray(sim.signals["pump_power_W"], float)
+    md = np.asarray(sim.signals["mdot_kg_s"], float)
+    ts = settling_time(t, z, spec.z_f, band)
+    settled = math.isfinite(ts)
+    t_end = ts if settled else float(t[-1])
+    k = t <= t_end + 1e-12
+    E_pid = float(np.trapezoid(P[k], t[k]))
+    pid = {"scenario": getattr(sim, "name", "simulation"), "energy_J": E_pid, "time_s": t_end,
+           "settled": settled, "settling_band": band,
+           "peak_power_W": float(P[k].max()), "peak_mass_flow_kg_s": float(md[k].max()),
+           "final_z_m": float(z[k][-1]), "initial_mass_flow_kg_s": float(md[0])}
+    opt = {"energy_J": res.energy_J, "time_s": res.final_time_s,
+           "peak_power_W": res.peak_power_W, "peak_mass_flow_kg_s": res.peak_mass_flow_kg_s}
+    out: dict[str, Any] = {"pid": pid, "optimal": opt,
+                           "saving_pct": 100 * (E_pid - res.energy_J) / E_pid}
+    if settled and spec.T_min <= t_end:
+        fixed = spec.replace(T_min=t_end, T_max=t_end, T_guess=t_end)
+        try:
+            r2 = TrajectoryProblem(res.params, fixed, res.transcription).solve(verify=True)
+        except InputError as exc:
+            out["optimal_same_time"] = {"status": f"rejected: {exc}"}
+        else:
+            out["optimal_same_time"] = {
+                "status": r2.status, "energy_J": r2.energy_J, "time_s": r2.final_time_s,
+                "peak_power_W": r2.peak_power_W, "peak_mass_flow_kg_s": r2.peak_mass_flow_kg_s,
+                "resim_final_error": r2.resim_final_error}
+            if r2.success:
+                out["saving_same_time_pct"] = 100 * (E_pid - r2.energy_J) / E_pid
+    return out
