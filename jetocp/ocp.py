@@ -502,10 +502,22 @@ class OCPResult:
         ax[0].plot(self.t, self.states["z"], label="optimal")
         ax[1].plot(self.t, self.states["mdot"], label="optimal")
         ax[2].plot(self.t, self.signals["pump_power_W"] / 1e3, label="optimal")
+        t_show = self.final_time_s
         for label, sim in others:
-            ax[0].plot(sim.t, sim.signals["z_m"], "--", label=label)
-            ax[1].plot(sim.t, sim.signals["mdot_kg_s"], "--", label=label)
-            ax[2].plot(sim.t, np.asarray(sim.signals["pump_power_W"]) / 1e3, "--", label=label)
+            ts = settling_time(np.asarray(sim.t), np.asarray(sim.signals["z_m"]),
+                               float(self.states["z"][-1]))
+            t_show = max(t_show, 1.5 * ts if math.isfinite(ts) else float(sim.t[-1]))
+            k = np.asarray(sim.t) <= t_show
+            ax[0].plot(sim.t[k], sim.signals["z_m"][k], "--", label=label)
+            ax[1].plot(sim.t[k], sim.signals["mdot_kg_s"][k], "--", label=label)
+            ax[2].plot(sim.t[k], np.asarray(sim.signals["pump_power_W"])[k] / 1e3, "--",
+                       label=label)
+        if others and t_show > self.final_time_s:
+            # the optimal take-off continued as a hover, for the same time axis
+            th = [self.final_time_s, t_show]
+            ax[0].plot(th, [self.states["z"][-1]] * 2, ":", color="C0", label="then hover")
+            ax[1].plot(th, [self.states["mdot"][-1]] * 2, ":", color="C0")
+            ax[2].plot(th, [self.signals["pump_power_W"][-1] / 1e3] * 2, ":", color="C0")
         ax[0].set_ylabel("altitude z [m]")
         ax[1].set_ylabel("pump flow ṁ [kg/s]")
         ax[2].set_ylabel("pump power [kW]")
@@ -685,6 +697,23 @@ class TrajectoryProblem:
         self._design_names = design_names
         self._boundary_cache = b
         self._make_solver(warm=False)
+
+    def _active_design(self, params: Parameters, spec: OCPSpec, cd: CodesignSpec,
+                       D: np.ndarray) -> tuple[list[str], dict[str, float]]:
+        """The sizing quantities at the final hover of the chosen size, and which conditions and
+        diameter bounds hold the optimum (value within 1e-6 relative of its limit)."""
+        pd = params.override({"jetpack.D1": float(D[0]), "jetpack.D2": float(D[1])})
+        s = sizing_at_hover(pd, spec.z_f)
+        checks = [("jet velocity <= max", s["jet_velocity_m_s"], cd.jet_velocity_max),
+                  ("hose velocity <= max", s["hose_velocity_m_s"], cd.hose_velocity_max),
+                  ("weight ratio >= min", s["weight_ratio"], cd.weight_ratio_min),
+                  ("absolute pump pressure <= max", s["pump_pressure_abs_Pa"],
+                   cd.pressure_abs_max),
+                  ("Reynolds number >= min", s["reynolds"], cd.reynolds_min),
+                  ("D1 lower bound", D[0], cd.D1_min), ("D1 upper bound", D[0], cd.D1_max),
+                  ("D2 lower bound", D[1], cd.D2_min), ("D2 upper bound", D[1], cd.D2_max)]
+        active = [n for n, v, lim in checks if abs(v - lim) <= 1e-6 * max(abs(lim), 1e-12)]
+        return active, s
 
     def _interval_map(self, f_aug: ca.Function, nx: int, nu: int, np_: int, N: int,
                       cvodes: bool) -> ca.Function:
@@ -909,11 +938,14 @@ class TrajectoryProblem:
         i += nx * (N + 1)
         U = w[i:i + nu * N].reshape((nu, N), order="F") * self._us[:, None]
         i += nu * N + nx * d * N
-        design = {}
+        design: dict[str, Any] = {}
         if sh["nd"]:
             D = w[i:i + 2] * self._dscale
             design = {"D1_m": float(D[0]), "D2_m": float(D[1]),
                       "n_nozzles": int(params.jetpack.n_nozzles)}
+            active, sz = self._active_design(params, spec, cd, D)
+            design["sizing_at_hover"] = sz
+            design["active"] = active
         t = np.linspace(0, T, N + 1)
         states = {n: X[k] for k, n in enumerate(self.model.state_names)}
         controls = {n: U[k] for k, n in enumerate(self.model.control_names)}

@@ -182,7 +182,9 @@ def _print(res: Any, summary: Mapping[str, Any], comparison: Mapping[str, Any] |
               f"{mesh['N'][1]} -> {mesh['energy_J'][1]:.1f} J "
               f"({100 * mesh['energy_rel_diff']:.3f} %)")
     if res.design:
-        print("  design: " + ", ".join(f"{k} = {v:.5g}" for k, v in res.design.items()))
+        d = res.design
+        print(f"  design: D1 = {d['D1_m']:.5f} m, D2 = {d['D2_m']:.5f} m, n = {d['n_nozzles']}; "
+              f"active: {', '.join(d['active']) or 'none (interior optimum)'}")
     if "codesign_grid" in summary and summary["codesign_grid"].get("best"):
         g = summary["codesign_grid"]
         b = g["best"]

@@ -1,0 +1,262 @@
+"""Trajectory optimisation: boundary conditions against the closed forms, transcriptions against
+each other, mesh convergence, independent re-simulation, optimality cross-checks (each optimum is
+best at its own objective), re-solve = fresh solve, infeasible problems rejected."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+from jetocp import steady
+from jetocp.errors import InputError, SolverError
+from jetocp.ocp import (CodesignSpec, OCPSpec, TrajectoryProblem, Transcription, check_feasible,
+                        optimise_trajectory, sizing_at_hover)
+from jetocp.params import default, thesis
+
+TH = thesis()
+
+
+@pytest.fixture(scope="module")
+def canonical():
+    """The canonical problem (thesis, z_f 10 m, 50 kg/s², T free in [1, 60] s), N = 100."""
+    prob = TrajectoryProblem(TH, OCPSpec(), Transcription(N=100))
+    return prob, prob.solve()
+
+
+def test_canonical_boundary_conditions_match_closed_forms(canonical):
+    _, r = canonical
+    assert r.success, r.status
+    # ṁ(0) = take-off flow sqrt(ρ A2 g m_dry) (Eq 3.50), ṁ(T) = hover flow (Eq 3.16)
+    A2 = math.pi * 0.05 ** 2 / 4
+    assert r.states["mdot"][0] == pytest.approx(math.sqrt(1000 * A2 * 9.81 * 77), rel=1e-7)
+    m10 = 77 + 1.1 * 1000 * math.pi * 0.1 ** 2 / 4 * 10
+    assert r.states["mdot"][-1] == pytest.approx(math.sqrt(1000 * A2 * 9.81 * m10), rel=1e-7)
+    assert r.states["mdot"][-1] == pytest.approx(56.1, abs=0.01)          # SPEC §7 run 2
+    assert r.states["z"][-1] == pytest.approx(10.0, abs=1e-9)
+    assert r.states["v_z"][[0, -1]] == pytest.approx([0, 0], abs=1e-9)
+    # bounds hold at every node
+    assert r.states["z"].min() >= -1e-9
+    assert np.abs(r.controls["mdot_rate"]).max() <= 50 + 1e-6
+    assert 0 <= r.states["mdot"].min() and r.states["mdot"].max() <= 116 + 1e-9
+    assert 1.0 <= r.final_time_s <= 60.0
+
+
+def test_canonical_resimulated_with_independent_integrator(canonical):
+    _, r = canonical
+    v = r.verification
+    assert v["resim_final_error"] < 1e-3            # the issue's criterion
+    assert v["resim_final_error"] < 1e-8            # what collocation actually achieves here
+    assert v["resim_energy_rel_diff"] < 1e-6        # energy quadrature vs DOP853 quadrature
+
+
+def test_energy_is_the_integral_of_the_hydraulic_power(canonical):
+    _, r = canonical
+    # trapezoid on the node values of ṁ g h_pump (independent of the collocation quadrature)
+    E = np.trapezoid(r.signals["pump_power_W"], r.t)
+    assert E == pytest.approx(r.energy_J, rel=2e-3)
+
+
+def test_energy_converges_with_the_mesh():
+    E = {}
+    for N in (50, 100, 200):
+        r = TrajectoryProblem(TH, OCPSpec(), Transcription(N=N)).solve(verify=False)
+        assert r.success
+        E[N] = r.energy_J
+    d1, d2 = abs(E[50] - E[100]), abs(E[100] - E[200])
+    assert d2 < d1                                        # differences shrink
+    assert d2 / E[200] < 1e-4
+
+
+@pytest.mark.parametrize("tr", [
+    Transcription(method="collocation", scheme="radau", degree=3, N=100),
+    Transcription(method="collocation", scheme="legendre", degree=2, N=100),
+    Transcription(method="multiple_shooting", integrator="rk4", substeps=2, N=100),
+    Transcription(method="multiple_shooting", integrator="cvodes", N=20),
+], ids=["radau3", "legendre2", "ms-rk4", "ms-cvodes"])
+def test_transcriptions_agree(canonical, tr):
+    _, ref = canonical
+    r = TrajectoryProblem(TH, OCPSpec(), tr).solve()
+    assert r.success, r.status
+    assert r.energy_J == pytest.approx(ref.energy_J, rel=5e-3)     # the issue's 0.5 %
+    # degree 2 lands on a neighbouring local optimum (E +0.35 %, T +1 % at N = 100; see
+    # docs/optimal_control.md), the others on the same one
+    assert r.final_time_s == pytest.approx(ref.final_time_s, rel=1.5e-2 if tr.degree == 2
+                                           and tr.method == "collocation" else 2e-3)
+    assert r.resim_final_error < 1e-3
+
+
+def test_each_optimum_is_best_at_its_own_objective():
+    """With a loose rate limit energy and time trade off: the energy optimum uses less energy,
+    the time optimum less time. (At 50 kg/s² the climb is rate-limited and both coincide.)"""
+    spec = OCPSpec(mdot_rate_max=1000.0)
+    prob = TrajectoryProblem(TH, spec, Transcription(N=80))
+    rE = prob.solve(verify=False)
+    rT = TrajectoryProblem(TH, spec.replace(minimise="time"), Transcription(N=80)).solve(
+        verify=False)
+    assert rE.success and rT.success
+    assert rE.energy_J < rT.energy_J * (1 - 1e-3)
+    assert rT.final_time_s < rE.final_time_s * (1 - 1e-3)
+    # mixed objective lies between them in both measures
+    rM = TrajectoryProblem(TH, spec.replace(minimise="mixed", time_price=20e3),
+                           Transcription(N=80)).solve(verify=False)
+    assert rE.energy_J <= rM.energy_J <= rT.energy_J
+    assert rT.final_time_s <= rM.final_time_s <= rE.final_time_s
+
+
+def test_rate_limited_climb_min_energy_equals_min_time(canonical):
+    _, r = canonical
+    rT = TrajectoryProblem(TH, OCPSpec(minimise="time"), Transcription(N=100)).solve(
+        verify=False)
+    assert rT.final_time_s == pytest.approx(r.final_time_s, rel=1e-5)
+    # the optimal control rides the rate limit almost everywhere (bang-bang in dṁ/dt)
+    assert np.mean(np.abs(np.abs(r.controls["mdot_rate"]) - 50) < 1e-2) > 0.8
+
+
+def test_fixed_time_costs_more_and_keeps_T(canonical):
+    prob, r = canonical
+    rf = prob.solve(spec=prob.spec.replace(T_min=10.0, T_max=10.0), verify=False)
+    assert rf.success
+    assert rf.final_time_s == pytest.approx(10.0, abs=1e-9)
+    assert rf.energy_J > r.energy_J
+
+
+def test_jet_velocity_path_limit(canonical):
+    _, r = canonical
+    spec = OCPSpec(jet_velocity_max=15.0)
+    rj = TrajectoryProblem(TH, spec, Transcription(N=100)).solve()
+    assert rj.success
+    assert rj.signals["jet_velocity_m_s"].max() <= 15.0 + 1e-6
+    assert r.signals["jet_velocity_m_s"].max() > 15.0      # the limit actually bites
+    assert rj.energy_J > r.energy_J
+    # vj = ṁ/(ρ·2·A2) (App. B): the flow is capped at 15 ρ 2 A2
+    cap = 15.0 * 1000 * 2 * math.pi * 0.05 ** 2 / 4
+    assert rj.peak_mass_flow_kg_s <= cap + 1e-4
+
+
+def test_warm_resolve_equals_fresh_solve(canonical):
+    prob, r = canonical
+    for spec, params in ((prob.spec.replace(z_f=15.0), TH),
+                         (prob.spec.replace(mdot_rate_max=40.0), TH),
+                         (prob.spec, TH.override({"jetpack.m_dry": 90.0}))):
+        rw = prob.solve(params=params, spec=spec, warm=r, verify=False)
+        rc = TrajectoryProblem(params, spec, Transcription(N=100)).solve(verify=False)
+        assert rw.success and rc.success
+        assert rw.energy_J == pytest.approx(rc.energy_J, rel=1e-6)
+        assert rw.final_time_s == pytest.approx(rc.final_time_s, rel=1e-5)
+        assert rw.iterations < r.iterations
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(m_dry=st.floats(60, 110), z_f=st.floats(3, 20), rate=st.floats(30, 120))
+def test_random_problems_reach_their_hover(canonical, m_dry, z_f, rate):
+    prob, r = canonical
+    params = TH.override({"jetpack.m_dry": m_dry})
+    res = prob.solve(params=params, spec=prob.spec.replace(z_f=z_f, mdot_rate_max=rate),
+                     warm=r)
+    assert res.success, res.status
+    assert res.states["mdot"][0] == pytest.approx(steady.takeoff_mdot(params), rel=1e-6)
+    assert res.states["mdot"][-1] == pytest.approx(steady.hover_mdot(params, z_f), rel=1e-6)
+    assert res.resim_final_error < 1e-3
+    # the climb needs more than the hover flow at some point, never more than the cap
+    assert steady.hover_mdot(params, z_f) < res.peak_mass_flow_kg_s <= 116 + 1e-9
+
+
+def test_transition_2d_ends_in_steady_cruise():
+    spec = OCPSpec(model="jetpack_2d", start="hover", z0=10, end="cruise", v_f=15, z_min=9)
+    r = TrajectoryProblem(TH, spec, Transcription(N=60)).solve()
+    assert r.success, r.status
+    mdot_c, alpha_c = steady.cruise_from_speed(TH, 10.0, 15.0)       # Eq 3.76 closed form
+    assert r.states["mdot"][-1] == pytest.approx(mdot_c, rel=1e-6)
+    assert r.states["alpha"][-1] == pytest.approx(alpha_c, rel=1e-6)
+    assert r.states["v_x"][-1] == pytest.approx(15.0, abs=1e-9)
+    assert r.states["z"].min() >= 9 - 1e-9
+    assert np.abs(r.states["alpha"]).max() <= math.radians(45) + 1e-9
+    assert r.resim_final_error < 1e-3
+
+
+def test_transition_3d_heads_along_the_yaw():
+    spec = OCPSpec(model="jetpack_3d", start="hover", z0=10, end="cruise", v_f=15, z_min=9,
+                   heading_f=math.radians(20))
+    r = TrajectoryProblem(TH, spec, Transcription(N=40)).solve()
+    assert r.success, r.status
+    assert r.states["psi"][-1] == pytest.approx(math.radians(20), abs=1e-9)
+    assert math.atan2(r.states["v_y"][-1], r.states["v_x"][-1]) == pytest.approx(
+        math.radians(20), abs=1e-9)
+    mdot_c, alpha_c = steady.cruise_from_speed(TH, 10.0, 15.0)
+    assert r.states["mdot"][-1] == pytest.approx(mdot_c, rel=1e-6)
+    assert r.resim_final_error < 1e-3
+
+
+def test_codesign_beats_fixed_sizes_and_meets_the_sizing_conditions():
+    cd = CodesignSpec(grid_D1=0, grid_D2=0)
+    tr = Transcription(N=40)
+    r = optimise_trajectory(TH, OCPSpec(), tr, cd, mesh_check=False)
+    D1, D2 = r.design["D1_m"], r.design["D2_m"]
+    assert 0.08 - 1e-9 <= D1 <= 0.15 + 1e-9 and 0.03 - 1e-9 <= D2 <= 0.08 + 1e-9
+    s = sizing_at_hover(TH.override({"jetpack.D1": D1, "jetpack.D2": D2}), 10.0)
+    assert s["jet_velocity_m_s"] <= 15 + 1e-6 and s["hose_velocity_m_s"] <= 7.5 + 1e-6
+    assert s["weight_ratio"] >= 1.5 - 1e-6 and s["pump_pressure_abs_Pa"] <= 4e5 * (1 + 1e-6)
+    assert s["reynolds"] >= 6e4
+    # no fixed size around the optimum (each solved as a plain trajectory problem) does better
+    for dD1 in (-0.004, 0, 0.004):
+        for dD2 in (-0.003, 0, 0.003):
+            p = TH.override({"jetpack.D1": D1 + dD1, "jetpack.D2": D2 + dD2})
+            if sizing_at_hover(p, 10.0)["jet_velocity_m_s"] > 15:
+                continue
+            rf = TrajectoryProblem(p, OCPSpec(), tr).solve(verify=False)
+            assert rf.success
+            assert rf.energy_J >= r.energy_J * (1 - 1e-7)
+
+
+def test_default_preset_takeoff_costs_more_than_thesis(canonical):
+    """Consistent exit area (2 nozzles for thrust too) halves the thrust per flow²: the hover
+    flow rises by √2 and the take-off energy roughly triples."""
+    _, r = canonical
+    rd = TrajectoryProblem(default(), OCPSpec(), Transcription(N=60)).solve()
+    assert rd.success
+    assert rd.states["mdot"][-1] == pytest.approx(steady.hover_mdot(default(), 10.0), rel=1e-6)
+    assert rd.energy_J > 2 * r.energy_J
+
+
+# --- problems that cannot be solved -------------------------------------------------------
+@pytest.mark.parametrize("spec, words", [
+    (OCPSpec(T_min=20, T_max=10), ["T range is empty", "T_min_s"]),
+    (OCPSpec(mdot_max=50.0), ["hover flow", "mdot_max_kg_s"]),
+    (OCPSpec(mdot_max=30.0), ["take-off flow", "mdot_max_kg_s"]),
+    (OCPSpec(mdot_max=steady.hover_mdot(TH, 10.0)), ["climbing", "56.10"]),
+    (OCPSpec(jet_velocity_max=12.0), ["jet velocity", "jet_velocity_max_m_s"]),
+    (OCPSpec(mdot_rate_max=0.1, T_max=60), ["mdot_rate_max_kg_s2", "T_max_s"]),
+    (OCPSpec(z_f=10, z_min=12), ["z_min_m"]),
+    (OCPSpec(end="cruise"), ["jetpack_2d"]),
+], ids=["T-empty", "hover>max", "takeoff>max", "no-climb-margin", "vj", "rate", "zmin",
+        "cruise-1d"])
+def test_impossible_problems_are_rejected_before_solving(spec, words):
+    with pytest.raises(InputError) as ei:
+        TrajectoryProblem(TH, spec, Transcription(N=10))
+    for w in words:
+        assert w in str(ei.value)
+
+
+def test_transcription_fields_are_checked():
+    with pytest.raises(InputError, match=r"N = 1: out of range, expected \[2"):
+        Transcription(N=1)
+    with pytest.raises(InputError, match="method"):
+        Transcription(method="pseudospectral")
+    with pytest.raises(InputError, match="scheme"):
+        Transcription(scheme="chebyshev")
+
+
+def test_non_converged_solve_is_a_failure_not_a_result():
+    prob = TrajectoryProblem(TH, OCPSpec(), Transcription(N=40, max_iter=3))
+    r = prob.solve()
+    assert not r.success and "Maximum" in r.status
+    assert r.resim_final_error is None                  # not verified, not reported as a result
+    with pytest.raises(SolverError):
+        optimise_trajectory(TH, OCPSpec(), Transcription(N=40, max_iter=3), mesh_check=False)
+
+
+def test_infeasible_after_the_checks_is_reported_by_ipopt():
+    """T_max too short to climb 10 m (decidable only by solving): IPOPT says infeasible."""
+    with pytest.raises(SolverError, match="Infeasible|Restoration|Maximum|Converged_To"):
+        optimise_trajectory(TH, OCPSpec(T_min=1.0, T_max=1.0, T_guess=1.0),
+                            Transcription(N=30, max_iter=300), mesh_check=False)
