@@ -30,6 +30,7 @@ from typing import Any, Callable, Mapping
 import casadi as ca
 
 from .errors import InputError
+from .models import SPEED_EPS
 from .scenario import check_keys, closest
 
 __all__ = ["Blocks", "PIDTerms", "pid", "signal_block", "parse_expr", "ANTI_WINDUP",
@@ -108,7 +109,8 @@ _BINOPS: dict[type, Callable[[Any, Any], Any]] = {
     ast.Div: operator.truediv, ast.Pow: operator.pow,
 }
 _FUNCS: dict[str, Callable[..., Any]] = {
-    "sqrt": ca.sqrt, "hypot": lambda a, b: ca.sqrt(a * a + b * b), "abs": ca.fabs,
+    # hypot is smoothed like the models' speeds (finite Jacobian at 0, which CVODES needs)
+    "sqrt": ca.sqrt, "hypot": lambda a, b: ca.sqrt(a * a + b * b + SPEED_EPS ** 2), "abs": ca.fabs,
     "min": ca.fmin, "max": ca.fmax, "sin": ca.sin, "cos": ca.cos, "atan2": ca.atan2,
 }
 

@@ -46,7 +46,7 @@ import numpy as np
 from .control import Blocks, PIDTerms, pid, signal_block
 from .errors import InputError, SolverError
 from .metrics import stepinfo
-from .models import INPUT_NAMES, STATE_NAMES, models
+from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, models
 from .params import SECTIONS, Parameters, field_specs, numeric_names
 from .scenario import Scenario, check_keys, closest, load_scenario, load_toml
 
@@ -170,6 +170,8 @@ class System:
     signal_names: list[str]
     signals: ca.Function      # (x, p, q) -> vertcat of signals
     surfaces: list[Surface]
+    modes: ca.SX              # resting flags (parameters of the integrator)
+    acc_free: ca.Function     # (x, p, q) -> free heave acceleration per surface body
     energy_names: list[str]
     energy_index: list[int]
     references: dict[str, float]          # signal column -> constant reference (for metrics)
@@ -187,13 +189,13 @@ def _col(name: str, unit: str) -> str:
     return f"{name}_{suffix}" if suffix else name
 
 
-def _float_at_surface(z: Any, vz: Any, az: Any) -> tuple[Any, Any]:
-    """The AUV hull floats (buoyancy > weight): it cannot rise above the surface z = 0 and rests
-    there while the net force points up. (New in jetocp: the dissertation lets the AUV z be
-    unbounded; its Fig 6.34 shows the AUV at depth 0 throughout the hover run.)"""
-    dz = ca.if_else(z >= 0, ca.fmin(vz, 0), vz)
-    dvz = ca.if_else(ca.logic_and(z >= 0, vz >= 0), ca.fmin(az, 0), az)
-    return dz, dvz
+def _rest_gate(xdot: Any, zi: int, vi: int, modes: ca.SX, k: int) -> Any:
+    """Resting mode k: the body's height and heave velocity are held (the water's normal force
+    balances the net force); everything else integrates on. The simulator switches the mode
+    exactly at impacts and at lift-off (the free heave acceleration changing sign)."""
+    r = modes[k]
+    return ca.vertcat(*[(1 - r) * xdot[i] if i in (zi, vi) else xdot[i]
+                        for i in range(xdot.numel())])
 
 
 def _num(v: Any, where: str) -> float:
@@ -250,9 +252,14 @@ def build_system(sc: Scenario) -> System:
                              f"surface (z >= 0)")
         vh = [k[c] for c in ("v_x", "v_y") if c in k]
         if vh:
-            k["v_xy"] = ca.sqrt(sum(c * c for c in vh))
+            k["v_xy"] = ca.sqrt(sum(c * c for c in vh) + SPEED_EPS ** 2)
+        if b == "jetpack" and model == "3d":
+            # signed speed along the yaw direction ψ (the v_xy of Eq 6.13): a PID on the
+            # unsigned |v_xy| cannot hold 0 m/s (its error never changes sign)
+            psi = p[_pidx("jetpack.psi")]
+            k["v_fwd"] = k["v_x"] * ca.cos(psi) + k["v_y"] * ca.sin(psi)
         vall = [k[c] for c in ("v_x", "v_y", "v_z") if c in k]
-        k["speed"] = ca.sqrt(sum(c * c for c in vall))
+        k["speed"] = ca.sqrt(sum(c * c for c in vall) + SPEED_EPS ** 2)
         kin[b] = k
         for s, e in k.items():
             names[f"{b}.{s}"] = e
@@ -264,6 +271,8 @@ def build_system(sc: Scenario) -> System:
     xdots: dict[str, Any] = {}
     energies: list[tuple[str, Any]] = []
     surfaces_spec: list[tuple[str, int, int, int]] = []
+    free_acc: list[Any] = []
+    modes = ca.SX.sym("rest", 2)      # 1 = body resting on the surface (jetpack, AUV)
     for b in bodies:
         tb = sc.tables[b]
         bw = f"{where} [{b}]"
@@ -318,7 +327,8 @@ def build_system(sc: Scenario) -> System:
             sig[col] = u * (180 / math.pi if angle else 1.0)
         u = ca.vertcat(*us)
         x = xs[b]
-        f = M.dynamics(mname)
+        # free-flight RHS; the surface is a mode of the simulator (resting: z, v_z held)
+        f = M.dynamics(mname + "_free" if b == "jetpack" else mname)
         out = f(x=x, u=u, p=p)
         xdot = out["xdot"]
         snames = STATE_NAMES[mname]
@@ -327,6 +337,8 @@ def build_system(sc: Scenario) -> System:
             sig[_col(pre + s, "m" if not s.startswith("v_") else "m/s")] = x[i]
         if "v_xy" in k and mname.endswith("3d"):
             sig[_col(pre + "v_xy", "m/s")] = k["v_xy"]
+        if "v_fwd" in k:
+            sig[_col(pre + "v_fwd", "m/s")] = k["v_fwd"]
         if len(snames) > 2:
             sig[_col(pre + "v_abs", "m/s")] = k["speed"]
         acc = out["acc"]
@@ -372,6 +384,14 @@ def build_system(sc: Scenario) -> System:
             energies += [("pump_hydraulic_J", h["P_hyd"]), ("pump_motor_J", h["P_motor"])]
             zi, vi = snames.index("z"), snames.index("v_z")
             surfaces_spec.append((b, zi, vi, +1))
+            r = modes[len(surfaces_spec) - 1]
+            xdot = _rest_gate(xdot, zi, vi, modes, len(surfaces_spec) - 1)
+            sig["a_z_m_s2"] = (1 - r) * sig["a_z_m_s2"]
+            sig["net_force_z_N"] = (1 - r) * sig["net_force_z_N"]
+            if "a_abs_m_s2" in sig:
+                az = [sig[c] for c in ("a_x_m_s2", "a_y_m_s2", "a_z_m_s2") if c in sig]
+                sig["a_abs_m_s2"] = ca.sqrt(sum(c * c for c in az))
+                sig["net_force_N"] = m * sig["a_abs_m_s2"]
         else:
             W, FB = out["W"], out["F_B"]
             Fp = out["F_prop_xyz"]
@@ -396,11 +416,11 @@ def build_system(sc: Scenario) -> System:
                 raise InputError(f"{bw}.float_at_surface: expected true/false")
             if fl and "z" in snames:
                 zi, vi = snames.index("z"), snames.index("v_z")
-                n = len(snames) // 2
-                dz, dvz = _float_at_surface(x[zi], x[vi], xdot[n + vnames.index("v_z")])
-                xdot = ca.vertcat(*[dz if i == zi else dvz if i == vi else xdot[i]
-                                    for i in range(len(snames))])
                 surfaces_spec.append((b, zi, vi, -1))
+                r = modes[len(surfaces_spec) - 1]
+                xdot = _rest_gate(xdot, zi, vi, modes, len(surfaces_spec) - 1)
+                sig["auv_a_z_m_s2"] = (1 - r) * sig["auv_a_z_m_s2"]
+                sig["auv_net_force_z_N"] = (1 - r) * sig["auv_net_force_z_N"]
         xdots[b] = xdot
     if "jetpack" in kin and "auv" in kin:
         jk, ak = kin["jetpack"], kin["auv"]
@@ -442,9 +462,13 @@ def build_system(sc: Scenario) -> System:
     q = blocks.q
     surfaces = [Surface(offset[b] + zi, offset[b] + vi, side, b)
                 for b, zi, vi, side in surfaces_spec]
+    # free heave acceleration of each surface body (with its mode forced to 'flying')
+    acc_free = ca.substitute(ca.vertcat(*[rhs[s_.v_index] for s_ in surfaces]) if surfaces
+                             else ca.SX(0, 1), modes, ca.DM.zeros(2))
+    acc_free_f = ca.Function("acc_free", [X, p, q], [acc_free], ["x", "p", "q"], ["a"])
     snames = ["t_s"] + list(sig)
-    sig_f = ca.Function("signals", [X, p, q], [ca.vertcat(t, *sig.values())], ["x", "p", "q"],
-                        ["y"])
+    sig_f = ca.Function("signals", [X, p, q, modes], [ca.vertcat(t, *sig.values())],
+                        ["x", "p", "q", "rest"], ["y"])
     x0_f = ca.Function("x0", [p, q], [ca.vertcat(*x0_parts)], ["p", "q"], ["x0"])
     qv = np.array(blocks.q_values, dtype=float)
     pv = params.vector()
@@ -459,7 +483,7 @@ def build_system(sc: Scenario) -> System:
             lim_num[c] = (s * lv[2 * i], s * lv[2 * i + 1])
     return System(x=X, rhs=rhs, p=p, q=q, x0=x0, x_names=x_names, q_names=list(blocks.q_names),
                   q_values=qv, p_values=pv, signal_names=snames, signals=sig_f,
-                  surfaces=surfaces, energy_names=[n for n, _ in energies], energy_index=e_index,
+                  surfaces=surfaces, modes=modes, acc_free=acc_free_f, energy_names=[n for n, _ in energies], energy_index=e_index,
                   references=refs, limits=lim_num, x0_fun=x0_f)
 
 
@@ -468,7 +492,7 @@ def _measure_unit(meas: Any) -> str | None:
         return None
     if meas in ("x", "y", "z"):
         return "m"
-    if meas in ("v_x", "v_y", "v_z", "v_xy", "speed"):
+    if meas in ("v_x", "v_y", "v_z", "v_xy", "v_fwd", "speed"):
         return "m/s"
     return None
 
@@ -504,7 +528,7 @@ def _check_reach(params: Parameters, body: str, mname: str, meas: str, ref: floa
                              f"hovering there needs {need:.1f} kg/s > hydraulics.mdot_max = "
                              f"{h.mdot_max:g} kg/s (set [simulation] "
                              f"allow_unreachable_reference = true to run it saturated)")
-    elif meas in ("v_x", "v_xy") and mname != "jetpack_1d" and ref > 0:
+    elif meas in ("v_x", "v_xy", "v_fwd") and mname != "jetpack_1d" and ref > 0:
         zr = 10.0
         mspec = inputs.get("mdot", {})
         if isinstance(mspec, Mapping) and mspec.get("measure") == "z" and isinstance(
@@ -555,77 +579,90 @@ def _options(sc: Scenario) -> tuple[float, float, IntegratorOptions]:
 
 class Integrator:
     """CasADi integrators of a :class:`System` over τ ∈ [0, 1] with dX/dτ = h f(X): one object
-    serves any interval length h (a parameter) and so the full run, the segments after an
-    impact, the impact bisection and the mapped batch."""
+    serves any interval length h (a parameter) and so the full run, the segments between
+    surface events, the event bisection and the mapped batch. Parameters: [p, q, rest, h]."""
 
     def __init__(self, system: System, opts: IntegratorOptions):
         self.sys, self.opts = system, opts
         self.h = ca.SX.sym("h")
-        self.dae = {"x": system.x, "p": ca.vertcat(system.p, system.q, self.h),
+        self.dae = {"x": system.x, "p": ca.vertcat(system.p, system.q, system.modes, self.h),
                     "ode": self.h * system.rhs}
-        self._cache: dict[int, ca.Function] = {}
+        self._cache: dict[Any, ca.Function] = {}
 
-    def function(self, n_out: int) -> ca.Function:
+    def function(self, n_out: int, method: str | None = None) -> ca.Function:
         """Integrator with n_out equidistant outputs on (0, 1]."""
-        if n_out not in self._cache:
+        method = method or self.opts.method
+        key = (n_out, method)
+        if key not in self._cache:
             grid = list(np.linspace(0, 1, n_out + 1)[1:])
             o = self.opts
-            if o.method == "cvodes":
+            if method == "cvodes":
                 opts = {"abstol": o.atol, "reltol": o.rtol, "max_num_steps": o.max_num_steps,
                         "print_stats": False, "show_eval_warnings": False,
                         "disable_internal_warnings": True}
                 F = ca.integrator("sim", "cvodes", self.dae, 0.0, grid, opts)
-            else:
+            elif method == "rk4":
                 F = ca.integrator("sim", "rk", self.dae, 0.0, grid,
                                   {"number_of_finite_elements": o.rk4_steps})
-            self._cache[n_out] = F
-        return self._cache[n_out]
+            else:                          # fallback: fine fixed-step RK4 on one interval
+                F = ca.integrator("sim_rk", "rk", self.dae, 0.0, grid,
+                                  {"number_of_finite_elements": 200})
+            self._cache[key] = F
+        return self._cache[key]
 
-    def rk_fallback(self) -> ca.Function:
-        """Fixed-step RK4 over one interval (200 steps), used where CVODES's corrector fails on
-        the non-smooth surface switching (rare; counted in the statistics)."""
-        if -1 not in self._cache:
-            self._cache[-1] = ca.integrator("sim_rk", "rk", self.dae, 0.0, [1.0],
-                                            {"number_of_finite_elements": 200})
-        return self._cache[-1]
-
-    def run_safe(self, x0: np.ndarray, pq: np.ndarray, h: float, stats: dict[str, Any]
-                 ) -> np.ndarray:
-        """One interval: CVODES, or RK4 if CVODES fails there. Returns the end state."""
+    def run(self, x0: np.ndarray, pq: np.ndarray, rest: np.ndarray, h: float, n_out: int,
+            stats: dict[str, Any] | None = None) -> np.ndarray:
+        """States at n_out equidistant points of (0, h]; raises _IntegratorFailure."""
+        F = self.function(n_out)
         try:
-            Y, st = self.run(x0, pq, h, 1)
-            _add_stats(stats, st)
-            return Y[:, 0]
+            res = F(x0=x0, p=np.concatenate([pq, rest, [h]]))
+        except RuntimeError as exc:
+            raise _IntegratorFailure(str(exc)) from None
+        if stats is not None and self.opts.method == "cvodes":
+            _add_stats(stats, F.stats())
+        return np.array(res["xf"]).reshape(len(x0), n_out)
+
+    def run_safe(self, x0: np.ndarray, pq: np.ndarray, rest: np.ndarray, h: float,
+                 stats: dict[str, Any]) -> np.ndarray:
+        """One interval: CVODES, or fine RK4 if CVODES fails there (counted in the stats)."""
+        try:
+            return self.run(x0, pq, rest, h, 1, stats)[:, 0]
         except _IntegratorFailure as exc:
             if self.opts.method != "cvodes":
                 raise
             stats["rk4_fallback_intervals"] = stats.get("rk4_fallback_intervals", 0) + 1
-            stats.setdefault("cvodes_messages", []).append(str(exc).strip().splitlines()[-1][:200])
-            res = self.rk_fallback()(x0=x0, p=np.concatenate([pq, [h]]))
+            msgs = stats.setdefault("cvodes_messages", [])
+            if len(msgs) < 5:
+                msgs.append(str(exc).strip().splitlines()[-1][:200])
+            res = self.function(1, "fallback")(x0=x0, p=np.concatenate([pq, rest, [h]]))
             return np.array(res["xf"]).reshape(-1)
-
-    def run(self, x0: np.ndarray, pq: np.ndarray, h: float, n_out: int) -> tuple[np.ndarray, dict]:
-        F = self.function(n_out)
-        try:
-            res = F(x0=x0, p=np.concatenate([pq, [h]]))
-        except RuntimeError as exc:
-            raise _IntegratorFailure(str(exc)) from None
-        X = np.array(res["xf"]).reshape(len(x0), n_out)
-        st = F.stats() if self.opts.method == "cvodes" else {}
-        return X, st
 
 
 class _IntegratorFailure(Exception):
     pass
 
 
+def initial_modes(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.ndarray) -> np.ndarray:
+    """Resting flags at t = 0: on the surface, not moving away from it, net force into it."""
+    rest = np.zeros(2)
+    a = np.array(system.acc_free(x0, pv, qv)).reshape(-1)
+    for i, s in enumerate(system.surfaces):
+        if s.side * x0[s.z_index] <= 0 and s.side * x0[s.v_index] <= 0 and s.side * a[i] <= 0:
+            rest[i] = 1.0
+    return rest
+
+
 def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
               p_values: np.ndarray | None = None, q_values: np.ndarray | None = None,
               x0: np.ndarray | None = None, integ: Integrator | None = None
               ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
-    """Integrate a system on the output grid 0, dt, ..., t_end with surface impacts handled.
+    """Integrate a system on the output grid 0, dt, ..., t_end with the water surface handled
+    as modes: an impact (a flying body reaching z = 0) is located by bisection and resets the
+    heave velocity to 0; a resting body lifts off exactly when its free heave acceleration
+    turns positive (thrust > weight for the jetpack).
 
-    Returns (t, X with one column per sample, solver statistics)."""
+    Returns (t, X with one column per sample, statistics incl. ``rest`` per sample and the
+    impact / lift-off instants)."""
     integ = integ or Integrator(system, opts)
     pv = system.p_values if p_values is None else np.asarray(p_values, float)
     qv = system.q_values if q_values is None else np.asarray(q_values, float)
@@ -633,31 +670,34 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
         x0 = np.array(system.x0_fun(pv, qv)).reshape(-1)
     pq = np.concatenate([pv, qv])
     n = int(round(t_end / dt))
-    if abs(n * dt - t_end) > 1e-9 * t_end:
+    if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
         raise InputError(f"[simulation] t_end = {t_end:g} s is not a multiple of dt = {dt:g} s")
     t = np.linspace(0.0, t_end, n + 1)
     X = np.empty((len(x0), n + 1))
     X[:, 0] = x0
+    rest = initial_modes(system, x0, pv, qv)
+    R = np.zeros((2, n + 1))
+    R[:, 0] = rest
     stats: dict[str, Any] = {"integrator": opts.method, "rtol": opts.rtol, "atol": opts.atol,
-                             "n_steps": 0, "n_rhs_evals": 0, "impacts": [], "segments": 0}
-    k = 0                     # X[:, k] is known
+                             "n_steps": 0, "n_rhs_evals": 0, "impacts": [], "liftoffs": [],
+                             "segments": 0}
     t0 = time.perf_counter()
+    k = 0
     while k < n:
         try:
-            Y, st = integ.run(X[:, k], pq, t[n] - t[k], n - k)
-            _add_stats(stats, st)
-            X[:, k + 1:] = Y
+            X[:, k + 1:] = integ.run(X[:, k], pq, rest, t[n] - t[k], n - k, stats)
             last = n
         except _IntegratorFailure as exc:
             if opts.method != "cvodes":
-                raise _locate_failure(integ, X, t, k, n, pq, str(exc), stats) from None
-            # CVODES stopped (typically its corrector at a surface switch): redo the segment
-            # interval by interval, RK4 only where CVODES cannot pass, then resume in one call.
+                raise _locate_failure(integ, X, t, k, n, pq, rest, str(exc)) from None
+            # CVODES stopped: redo interval by interval (RK4 only where CVODES cannot pass)
+            # up to the first trouble spot or event, then resume in one call.
             j, fb0 = k, stats.get("rk4_fallback_intervals", 0)
             while j < n:
-                X[:, j + 1] = integ.run_safe(X[:, j], pq, t[j + 1] - t[j], stats)
+                X[:, j + 1] = integ.run_safe(X[:, j], pq, rest, t[j + 1] - t[j], stats)
                 j += 1
-                if (not np.all(np.isfinite(X[:, j])) or _first_impact(system, X, k, j)
+                if (not np.all(np.isfinite(X[:, j]))
+                        or _first_event(system, X, t, k, j, rest, pv, qv) is not None
                         or stats.get("rk4_fallback_intervals", 0) > fb0):
                     break
             last = j
@@ -667,28 +707,96 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
             bad = k + 1 + int(np.flatnonzero(~np.all(np.isfinite(seg), axis=0))[0])
             raise SolverError(f"integrator produced non-finite states at t = {t[bad]:.4g} s "
                               f"(the closed loop diverges)", _partial(t, X, bad))
-        hit = _first_impact(system, X, k, last)
-        k = last if hit is None else _handle_impact(integ, X, t, pq, hit, stats)
+        ev = _first_event(system, X, t, k, last, rest, pv, qv)
+        if ev is None:
+            R[:, k + 1:last + 1] = rest[:, None]
+            k = last
+            continue
+        j, i, kind = ev
+        R[:, k + 1:j] = rest[:, None]
+        X[:, j], rest = _handle_event(integ, system, X[:, j - 1], t[j - 1], t[j], pq, rest,
+                                      i, kind, pv, qv, stats)
+        R[:, j] = rest
+        k = j
+        if len(stats["impacts"]) + len(stats["liftoffs"]) > 20000:
+            raise SolverError("more than 20000 surface events: the run chatters on the surface")
     stats["wall_time_s"] = time.perf_counter() - t0
+    stats["rest"] = R
     return t, X, stats
 
 
-def _handle_impact(integ: "Integrator", X: np.ndarray, t: np.ndarray, pq: np.ndarray,
-                   hit: tuple[int, Surface], stats: dict[str, Any]) -> int:
-    """Locate the impact in (t[j-1], t[j]], reset the body onto the surface at rest there,
-    re-integrate to t[j]; returns j (the last known sample)."""
-    j, surf = hit
-    tau, xi = _bisect_impact(integ, X[:, j - 1], pq, t[j] - t[j - 1], surf, stats)
-    ti = t[j - 1] + tau * (t[j] - t[j - 1])
-    xi = xi.copy()
-    v_imp = float(xi[surf.v_index])
-    xi[surf.z_index] = 0.0
-    xi[surf.v_index] = 0.0
-    stats["impacts"].append({"body": surf.name, "t_s": ti, "v_z_m_s": v_imp})
-    if len(stats["impacts"]) > 10000:
-        raise SolverError("more than 10000 surface impacts: the run chatters on the surface")
-    X[:, j] = integ.run_safe(xi, pq, t[j] - ti, stats) if t[j] - ti > 1e-12 else xi
-    return j
+def _first_event(system: System, X: np.ndarray, t: np.ndarray, k: int, last: int,
+                 rest: np.ndarray, pv: np.ndarray, qv: np.ndarray
+                 ) -> tuple[int, int, str] | None:
+    """First sample j in (k, last] ending an interval with a surface event: a flying body that
+    crossed its surface ('impact') or a resting body whose free heave acceleration turned
+    away from the surface ('liftoff')."""
+    best = None
+    af = None
+    for i, s in enumerate(system.surfaces):
+        if rest[i] == 0:
+            z = s.side * X[s.z_index, k:last + 1]
+            idx = np.flatnonzero((z[:-1] >= 0) & (z[1:] < 0))
+            if idx.size == 0:
+                idx = np.flatnonzero((z[:-1] > 0) & (z[1:] <= 0))
+            if idx.size:
+                j, kind = k + int(idx[0]) + 1, "impact"
+            else:
+                continue
+        else:
+            if af is None:
+                af = np.array(system.acc_free.map(last - k + 1)(X[:, k:last + 1], pv, qv))
+            a = system.surfaces[i].side * af[i]
+            idx = np.flatnonzero(a[1:] > 0)
+            if not idx.size:
+                continue
+            j, kind = k + int(idx[0]) + 1, "liftoff"
+        if best is None or j < best[0]:
+            best = (j, i, kind)
+    return best
+
+
+def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, tb: float,
+                  pq: np.ndarray, rest: np.ndarray, i: int, kind: str, pv: np.ndarray,
+                  qv: np.ndarray, stats: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Locate the event in (ta, tb] by bisection, switch the mode there and integrate on to tb.
+    Returns (state at tb, new modes)."""
+    s = system.surfaces[i]
+    h = tb - ta
+
+    def crossed(y: np.ndarray) -> bool:
+        if kind == "impact":
+            return s.side * y[s.z_index] <= 0
+        return s.side * float(np.array(system.acc_free(y, pv, qv)).reshape(-1)[i]) > 0
+
+    lo, hi, x_hi = 0.0, 1.0, None
+    for _ in range(60):
+        if (hi - lo) * h < 1e-10:
+            break
+        mid = 0.5 * (lo + hi)
+        y = integ.run_safe(xa, pq, rest, mid * h, stats)
+        if crossed(y):
+            hi, x_hi = mid, y
+        else:
+            lo = mid
+    if x_hi is None:
+        x_hi = integ.run_safe(xa, pq, rest, h, stats)
+    te = ta + hi * h
+    xe = x_hi.copy()
+    new = rest.copy()
+    if kind == "impact":
+        v_imp = float(xe[s.v_index])
+        xe[s.z_index] = 0.0
+        xe[s.v_index] = 0.0
+        a = s.side * float(np.array(system.acc_free(xe, pv, qv)).reshape(-1)[i])
+        new[i] = 1.0 if a <= 0 else 0.0
+        stats["impacts"].append({"body": s.name, "t_s": te, "v_z_m_s": v_imp,
+                                 "rests": bool(new[i])})
+    else:
+        new[i] = 0.0
+        stats["liftoffs"].append({"body": s.name, "t_s": te})
+    xb = integ.run_safe(xe, pq, new, tb - te, stats) if tb - te > 1e-12 else xe
+    return xb, new
 
 
 def _add_stats(stats: dict[str, Any], st: dict[str, Any]) -> None:
@@ -701,54 +809,23 @@ def _partial(t: np.ndarray, X: np.ndarray, k: int) -> dict[str, Any]:
 
 
 def _locate_failure(integ: Integrator, X: np.ndarray, t: np.ndarray, k: int, n: int,
-                    pq: np.ndarray, msg: str, stats: dict[str, Any]) -> SolverError:
+                    pq: np.ndarray, rest: np.ndarray, msg: str) -> SolverError:
     """Step sample by sample to report when the integrator fails, and why."""
     j = k
     reason = msg.strip().splitlines()[-1] if msg.strip() else "unknown"
     while j < n:
         try:
-            Y, _ = integ.run(X[:, j], pq, t[j + 1] - t[j], 1)
+            X[:, j + 1] = integ.run(X[:, j], pq, rest, t[j + 1] - t[j], 1)[:, 0]
         except _IntegratorFailure as exc:
             reason = str(exc).strip().splitlines()[-1]
             break
-        X[:, j + 1] = Y[:, 0]
+        if not np.all(np.isfinite(X[:, j + 1])):
+            reason = "non-finite states"
+            break
         j += 1
     return SolverError(f"integrator ({integ.opts.method}) failed between t = {t[j]:.6g} s and "
                        f"{t[min(j + 1, n)]:.6g} s: {reason} (try [simulation] rtol/atol, "
                        f"max_num_steps, or integrator = 'rk4')", _partial(t, X, j + 1))
-
-
-def _first_impact(system: System, X: np.ndarray, k: int, n: int) -> tuple[int, Surface] | None:
-    """First sample j > k at which a body has crossed onto its surface from the free side."""
-    best = None
-    for s in system.surfaces:
-        z = s.side * X[s.z_index, k:n + 1]
-        cross = np.flatnonzero((z[:-1] > 0) & (z[1:] <= 0))
-        if cross.size:
-            j = k + int(cross[0]) + 1
-            if best is None or j < best[0]:
-                best = (j, s)
-    return best
-
-
-def _bisect_impact(integ: Integrator, xa: np.ndarray, pq: np.ndarray, h: float,
-                   surf: Surface, stats: dict[str, Any]) -> tuple[float, np.ndarray]:
-    """Impact instant in (0, 1] of an interval of length h starting at xa (z > 0): after the
-    crossing the RHS holds the body on the surface, so 'crossed' is monotone in τ."""
-    lo, hi = 0.0, 1.0
-    x_hi = None
-    for _ in range(48):
-        mid = 0.5 * (lo + hi)
-        y = integ.run_safe(xa, pq, mid * h, stats)
-        if surf.side * y[surf.z_index] <= 0:
-            hi, x_hi = mid, y
-        else:
-            lo = mid
-        if (hi - lo) * h < 1e-10:
-            break
-    if x_hi is None:
-        x_hi = integ.run_safe(xa, pq, h, stats)
-    return hi, x_hi
 
 
 # --- results ----------------------------------------------------------------------------------
@@ -822,10 +899,14 @@ def result_from_states(system: System, sc: Scenario, t: np.ndarray, X: np.ndarra
                        q_values: np.ndarray | None = None) -> SimResult:
     pv = system.p_values if p_values is None else p_values
     qv = system.q_values if q_values is None else q_values
-    Y = np.array(system.signals.map(X.shape[1])(X, pv, qv))
+    R = stats.get("rest")
+    if R is None:
+        R = np.zeros((2, X.shape[1]))
+    Y = np.array(system.signals.map(X.shape[1])(X, pv, qv, R))
     signals = {nm: Y[i].copy() for i, nm in enumerate(system.signal_names)}
     energies = {nm: float(X[i, -1]) for nm, i in zip(system.energy_names, system.energy_index)}
     states = {nm: X[i].copy() for i, nm in enumerate(system.x_names)}
+    stats = {k: v for k, v in stats.items() if k != "rest"}
     return SimResult(t=t, signals=signals, energies=energies, stats=stats, scenario=sc,
                      references=dict(system.references), limits=dict(system.limits),
                      states=states)
