@@ -1,0 +1,67 @@
+"""`jetocp size SCENARIO.toml`: the continuous sizing NLP (minimum pump power) with IPOPT.
+
+Writes into ``--out`` (atomically) ``result.json`` (``D1_m``, ``D2_m``, ``pump_power_W``,
+``status``, ``active_constraints`` with multipliers, ``sensitivities``, ``grid_check``, ...) and,
+unless ``--no-figures``, the pump-power map of the check grid with the optimum marked.
+Exit 0: optimum found and verified. Exit 3: no feasible design (result.json then holds the
+least-violating design, the conflicting constraints and what would admit a design), or IPOPT
+did not converge (nothing written, IPOPT's status printed).
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..cli import add_set_option
+from .sweep import load
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("size", help="minimum-power sizing NLP (IPOPT) with sensitivities",
+                       description="Minimise the pump power over D1, D2 (optionally nozzle "
+                       "count, hose length) subject to the Chapter-5 constraints at every "
+                       "checked hover altitude; report active constraints, multipliers, "
+                       "sensitivities and a fine-grid check. Exit 3 if no design is feasible "
+                       "or IPOPT fails.")
+    p.add_argument("scenario", help="scenario TOML (kind = 'size' or 'sweep')")
+    p.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
+    p.add_argument("--no-figures", action="store_true", help="skip the map of the check grid")
+    add_set_option(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..output import atomic_dir, write_json
+    from ..sizing import size
+    cfg = load(args.scenario, args.overrides)
+    sc = cfg["scenario"]
+    res = size(sc.params, cfg["grid"], cfg["constraints"], cfg["nlp"], progress=True)
+    summary = res.summary()
+    summary["scenario"] = sc.name
+    summary["description"] = sc.description
+    summary["message"] = res.message()
+    out = Path(args.out) if args.out else Path("results") / sc.name
+    with atomic_dir(out) as tmp:
+        write_json(tmp / "result.json", summary)
+        if res.sweep is not None and not args.no_figures:
+            (tmp / "figures").mkdir()
+            res.sweep.plot(tmp / "figures", ["pump_power_W"], formats=cfg["formats"],
+                           optimum=(res.design["D1"], res.design["D2"]))
+    print(f"jetocp size: {sc.name} ({sc.params.name} preset): {res.message()}")
+    if res.status == "optimal":
+        print(f"  IPOPT {res.ipopt_status}, {res.iterations} iterations; "
+              f"{res.grid_check['message']}")
+        for a in res.active_constraints:
+            print(f"  active {a['name']}: multiplier {a['multiplier']:.6g}")
+        print(f"  wrote {out}/result.json")
+        return 0
+    inf = res.infeasibility or {}
+    print(f"  constraints that cannot be met together: {', '.join(inf.get('conflicting', []))}")
+    for k, v in inf.get("relax_limits", {}).get("single", {}).items():
+        if v.get("admits"):
+            print(f"  relaxing {k} alone: {v['message']}")
+    wb = inf.get("wide_box", {})
+    if wb.get("message"):
+        print(f"  wider box D1 {wb['D1_bounds_m']} m, D2 {wb['D2_bounds_m']} m: {wb['message']}")
+    print(f"  wrote {out}/result.json (status 'infeasible')")
+    return 3

@@ -1,0 +1,174 @@
+"""`jetocp sweep SCENARIO.toml`: the Chapter-5 D1 × D2 sweep with feasibility maps.
+
+Writes into ``--out`` (atomically): ``grid.csv`` (one row per grid point: ``D1_m``, ``D2_m``, one
+column per quantity with its unit in the name, ``feasible``, ``violated`` = the constraints that
+exclude the point, ';'-separated), ``summary.json`` and ``figures/<quantity>.png|svg``.
+A sweep with no feasible point still writes everything and says so (exit 0).
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from ..cli import add_set_option
+from ..errors import InputError
+
+#: scenario tables of the sizing kinds (keys: docs/sizing.md)
+OUTPUT_KEYS = ["figures", "formats"]
+
+
+def tables() -> dict[str, Any]:
+    from ..sizing import _GRID_KEYS, _NLP_KEYS
+    return {"grid": list(_GRID_KEYS), "constraints": None, "nlp": list(_NLP_KEYS),
+            "output": OUTPUT_KEYS}
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("sweep", help="D1 × D2 sizing sweep with feasibility maps (Ch 5)",
+                       description="Evaluate every Appendix-B quantity over a D1 × D2 grid at "
+                       "hover (one CasADi Function mapped over the grid), apply the Chapter-5 "
+                       "constraints and write grid.csv, summary.json and one contour map per "
+                       "quantity (PNG + SVG). Scenario kind 'sweep' or 'size'.")
+    p.add_argument("scenario", help="scenario TOML (kind = 'sweep' or 'size')")
+    p.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
+    p.add_argument("--no-figures", action="store_true", help="skip the contour maps")
+    p.add_argument("--compile", choices=("auto", "yes", "no"), default="auto",
+                   help="compile the mapped Function to C (auto: grids of 2e5+ points)")
+    add_set_option(p)
+    p.set_defaults(func=run)
+
+
+def split_overrides(overrides: list[str] | None) -> tuple[list[str], dict[str, Any]]:
+    """``--set`` items for the tables (``grid.D1_n=200``, ``nlp.max_iter=50``,
+    ``constraints.jet_velocity.max=20``, ``constraints.hose_velocity.enabled=false``); the rest
+    are parameters (``jetpack.m_dry=90``)."""
+    from ..params import parse_value
+    params: list[str] = []
+    tabs: dict[str, Any] = {}
+    for item in overrides or []:
+        if "=" not in item:
+            raise InputError(f"--set '{item}': expected KEY=VALUE, e.g. grid.D1_n=200 or "
+                             f"jetpack.m_dry=90")
+        k, v = (s.strip() for s in item.split("=", 1))
+        parts = k.split(".")
+        if parts[0] in ("grid", "nlp", "output"):
+            if len(parts) != 2:
+                raise InputError(f"--set {k}: expected {parts[0]}.<key>")
+            tabs.setdefault(parts[0], {})[parts[1]] = parse_value(v)
+        elif parts[0] == "constraints":
+            if len(parts) == 2 and parts[1] == "defaults":
+                tabs.setdefault("constraints", {})["defaults"] = parse_value(v)
+            elif len(parts) == 3:
+                tabs.setdefault("constraints", {}).setdefault(parts[1], {})[parts[2]] = \
+                    parse_value(v)
+            else:
+                raise InputError(f"--set {k}: expected constraints.<name>.<key> (e.g. "
+                                 f"constraints.jet_velocity.max=20)")
+        else:
+            params.append(f"{k.removeprefix('params.')}={v}")
+    return params, tabs
+
+
+def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
+    """Scenario -> dict(scenario, grid, constraints, nlp, output)."""
+    from ..scenario import load_scenario, load_toml
+    from ..sizing import constraints_from_spec, grid_from_spec, nlp_from_spec
+    doc = load_toml(path)
+    pov, tov = split_overrides(overrides)
+    for t, kv in tov.items():
+        tab = doc.setdefault(t, {})
+        if not isinstance(tab, dict):
+            raise InputError(f"{path}.{t}: expected a table")
+        for k, v in kv.items():
+            if isinstance(v, dict) and isinstance(tab.get(k), dict):
+                tab[k].update(v)
+            else:
+                tab[k] = v
+    sc = load_scenario(doc, pov, expect=("sweep", "size"), tables=tables())
+    sc.path = Path(path)
+    where = str(path)
+    grid = grid_from_spec(sc.tables.get("grid"), f"{where} [grid]")
+    cs = constraints_from_spec(sc.tables.get("constraints"), f"{where} [constraints]")
+    nlp = nlp_from_spec(sc.tables.get("nlp"), grid, f"{where} [nlp]")
+    out = dict(sc.tables.get("output", {}))
+    figs = out.get("figures", "default")
+    from ..sizing import QUANTITIES, _PLOT_DEFAULT
+    if figs == "default":
+        figs = list(_PLOT_DEFAULT)
+    elif figs == "all":
+        figs = list(QUANTITIES)
+    elif figs == "none":
+        figs = []
+    elif not (isinstance(figs, list) and all(isinstance(f, str) for f in figs)):
+        raise InputError(f"{where} [output] figures = {figs!r}: expected 'default', 'all', "
+                         f"'none' or a list of quantity names")
+    for f in figs:
+        if f not in QUANTITIES:
+            from ..scenario import closest
+            raise InputError(f"{where} [output] figures: unknown quantity {f!r}"
+                             f"{closest(f, QUANTITIES)}")
+    fmts = out.get("formats", ["png", "svg"])
+    if not (isinstance(fmts, list) and fmts and all(f in ("png", "svg", "pdf") for f in fmts)):
+        raise InputError(f"{where} [output] formats = {fmts!r}: expected a non-empty list of "
+                         f"'png', 'svg', 'pdf'")
+    return dict(scenario=sc, grid=grid, constraints=cs, nlp=nlp, figures=figs, formats=fmts)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..output import atomic_dir, write_json
+    from ..sizing import sweep
+    cfg = load(args.scenario, args.overrides)
+    sc = cfg["scenario"]
+    compile_ = {"auto": "auto", "yes": True, "no": False}[args.compile]
+    res = sweep(sc.params, cfg["grid"], cfg["constraints"], compile=compile_, progress=True)
+    summary = res.summary()
+    summary["scenario"] = sc.name
+    summary["description"] = sc.description
+    optimum, label = _optimum(sc.params, cfg, summary)
+    out = Path(args.out) if args.out else Path("results") / sc.name
+    with atomic_dir(out) as tmp:
+        res.to_csv(tmp / "grid.csv")
+        write_json(tmp / "summary.json", summary)
+        if not args.no_figures and cfg["figures"]:
+            (tmp / "figures").mkdir()
+            res.plot(tmp / "figures", cfg["figures"], formats=cfg["formats"], optimum=optimum,
+                     optimum_label=label)
+    print_summary(summary, out)
+    return 0
+
+
+def _optimum(params: Any, cfg: dict[str, Any], summary: dict[str, Any]
+             ) -> tuple[tuple[float, float] | None, str]:
+    """The NLP optimum over the grid's box (or its least-violating design) to mark on the maps;
+    recorded in the summary. A solver failure only leaves the mark out (the sweep stands)."""
+    from dataclasses import replace
+    from ..errors import SolverError
+    from ..sizing import size
+    try:
+        r = size(params, cfg["grid"], cfg["constraints"],
+                 replace(cfg["nlp"], sensitivities=False, check_grid_n=60))
+    except SolverError as exc:
+        summary["nlp"] = {"status": "failed", "message": str(exc)}
+        return None, ""
+    summary["nlp"] = {"status": r.status, "D1_m": r.design["D1"], "D2_m": r.design["D2"],
+                      "pump_power_W": r.quantities["pump_power_W"], "message": r.message()}
+    label = "NLP optimum" if r.status == "optimal" else "least-violating design"
+    return (r.design["D1"], r.design["D2"]), label
+
+
+def print_summary(s: dict[str, Any], out: Path) -> None:
+    g = s["grid"]
+    print(f"jetocp sweep: {s['scenario']} ({s['preset']} preset), {g['shape'][0]} × "
+          f"{g['shape'][1]} grid at {g['altitude_m']:g} m, {s['evaluator']}, "
+          f"{s['seconds']:.3f} s")
+    print(f"  {s['message']}")
+    c = s["thesis_choice"]
+    print(f"  dissertation's (100, 50) mm: vj {c['jet_velocity_m_s']:.3f} m/s, vh "
+          f"{c['hose_velocity_m_s']:.3f} m/s, Re {c['reynolds']:.0f}, net weight "
+          f"{c['weight_N']:.1f} N, ratio {c['weight_ratio']:.3f}, p_abs "
+          f"{c['pump_pressure_abs_Pa'] / 1e5:.3f} bar, pump {c['pump_power_W'] / 1e3:.3f} kW"
+          f" -> {'meets every constraint' if not c['violated'] else 'violates ' + ', '.join(c['violated'])}")
+    if "nlp" in s:
+        print(f"  NLP over the box: {s['nlp']['message']}")
+    print(f"  wrote {out}/grid.csv, summary.json, figures/")

@@ -1,0 +1,1464 @@
+"""Sizing of the feed hose D1 and the nozzles D2 (Chapter 5, Appendix B), done properly.
+
+* :func:`sweep` evaluates every Appendix-B quantity (and a few more) over a D1 × D2 grid at hover,
+  with ONE CasADi Function of ``(D1, D2, z, p)`` built from the model Functions of
+  :mod:`jetocp.models` and ``.map``-ed over the grid (compiled to C for large grids), applies the
+  Chapter-5 conditions as editable :class:`Constraint` objects, and returns a :class:`SweepResult`
+  (``.plot()``, ``.to_csv()``, ``.summary()``).
+* :func:`size` solves the continuous sizing NLP (minimum pump power over D1, D2, optionally the
+  nozzle count and the hose length, feasible at every checked hover altitude) with IPOPT, reports
+  the active constraints with their multipliers and the sensitivity of the optimum to every
+  parameter, re-checks the optimum with the sweep's Function and against a fine grid, and, when
+  no design meets the conditions, returns the least-violating design, the conflicting limits and
+  the limits or box that would admit a design.
+
+Hover mass flow comes from the model's own thrust Function: at rest the thrust is homogeneous of
+degree two in ṁ (F_T = ṁ²/(ρ A_T), Eq 3.10 with v = 0), so ṁ = sqrt(m(z) g / F_T(ṁ=1)) solves
+F_T = m g exactly (Eq 3.16) whatever the exit-area convention.
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+import time
+import warnings
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .errors import InputError, SolverError
+from .models import models
+from .params import Conventions, Parameters, numeric_names
+from .scenario import check_keys, closest
+
+__all__ = [
+    "QUANTITIES", "CHAPTER5", "Constraint", "Grid", "SweepResult", "SizingResult", "NLPOptions",
+    "sweep", "size", "evaluate", "point_function", "constraints_from_spec", "grid_from_spec",
+    "nlp_from_spec", "THESIS_CHOICE",
+]
+
+#: The dissertation's choice (D1, D2) [m], Sec 5.3.
+THESIS_CHOICE = (0.10, 0.05)
+
+#: Every quantity the sweep computes: name -> (unit, description, source). Names carry the unit
+#: (steady.hover_point's keys); names without a unit suffix are dimensionless.
+QUANTITIES: dict[str, tuple[str, str, str]] = {
+    "mass_flow_kg_s": ("kg/s", "hover mass flow", "Eq 3.16, App. B m_dot"),
+    "jet_velocity_m_s": ("m/s", "jet velocity through all nozzles (hydraulics)", "App. B vf"),
+    "thrust_jet_velocity_m_s": ("m/s", "jet velocity used for thrust, mdot/(rho A_T)", "Eq 3.18"),
+    "hose_velocity_m_s": ("m/s", "feed-hose velocity", "Eq 3.19, App. B vh"),
+    "reynolds": ("-", "hose Reynolds number vh D1/nu", "App. B Re"),
+    "darcy_f": ("-", "Darcy friction factor", "App. A"),
+    "thrust_N": ("N", "model thrust at hover (= net weight)", "Eq 3.10"),
+    "thrust_appB_N": ("N", "Appendix B's 'thrust' m_dot*vf (half the weight under 'thesis')",
+                      "App. B Ft, SPEC §3"),
+    "total_mass_kg": ("kg", "net mass m(z) = m_dry + kappa rho A1 z", "Eq 3.7"),
+    "weight_N": ("N", "net weight m(z) g", "Sec 5.3.3"),
+    "hose_water_mass_kg": ("kg", "water lifted in the hose kappa rho A1 z", "Eq 3.7"),
+    "weight_ratio": ("-", "net weight / weight of lifted water", "Sec 5.3.3"),
+    "thrust_to_dry_weight": ("-", "model thrust / dry weight", "-"),
+    "thrust_appB_to_dry_weight": ("-", "Appendix B's T2W = Ft/(m_dry g)", "App. B T2W"),
+    "head_loss_m": ("m", "friction head loss f (L/D1) vh^2/2g", "App. B h_loss"),
+    "pump_head_m": ("m", "pump head 1.2 vj^2/2g + z + h_loss", "Eq 3.26, App. B h_pump"),
+    "pump_pressure_gauge_Pa": ("Pa", "pump pressure rise rho g h_pump (gauge)", "App. B p_pump"),
+    "pump_pressure_abs_Pa": ("Pa", "absolute pump pressure (gauge + 1 atm)", "Sec 5.3.4"),
+    "flow_rate_m3_s": ("m^3/s", "volume flow Q", "App. B Q"),
+    "pump_power_W": ("W", "ideal (hydraulic) pump power p Q = mdot g h_pump", "Eq 3.36, App. B"),
+    "motor_power_W": ("W", "pump motor power P/eta", "Sec 6.3.1"),
+}
+_QNAMES = list(QUANTITIES)
+_QINDEX = {q: i for i, q in enumerate(_QNAMES)}
+
+#: Variables the NLP may choose: name -> parameter key.
+NLP_VARIABLES = {"D1": "jetpack.D1", "D2": "jetpack.D2", "n_nozzles": "jetpack.n_nozzles",
+                 "L": "hydraulics.L"}
+_VAR_UNITS = {"D1": "m", "D2": "m", "n_nozzles": "-", "L": "m"}
+
+
+# --------------------------------------------------------------------------------------------
+# constraints
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Constraint:
+    """A limit on a computed quantity: ``quantity <= max`` and/or ``quantity >= min``.
+
+    Its margin is normalised so every constraint reads ``g <= 0``: ``q/max - 1`` and
+    ``1 - q/min`` (a relative violation, 0.1 = 10 % past the limit).
+    """
+
+    name: str
+    quantity: str
+    max: float | None = None
+    min: float | None = None
+    ref: str = ""
+
+    def __post_init__(self) -> None:
+        where = f"constraint '{self.name}'"
+        if self.quantity not in QUANTITIES:
+            raise InputError(f"{where}: quantity = {self.quantity!r}: unknown"
+                             f"{closest(self.quantity, _QNAMES)} (one of {', '.join(_QNAMES)})")
+        if self.max is None and self.min is None:
+            raise InputError(f"{where}: give 'max' and/or 'min'")
+        for k in ("max", "min"):
+            v = getattr(self, k)
+            if v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(f"{where}.{k} = {v!r}: expected a finite number")
+            if v <= 0:
+                raise InputError(f"{where}.{k} = {v!r}: wrong sign, {self.quantity} is positive "
+                                 f"by definition: expected a limit > 0 "
+                                 f"{QUANTITIES[self.quantity][0]}")
+            object.__setattr__(self, k, float(v))
+        if self.max is not None and self.min is not None and self.min > self.max:
+            raise InputError(f"{where}: min = {self.min:g} > max = {self.max:g}: no value meets it")
+
+    @property
+    def unit(self) -> str:
+        return QUANTITIES[self.quantity][0]
+
+    def label(self) -> str:
+        parts = []
+        if self.min is not None:
+            parts.append(f"≥ {self.min:g}")
+        if self.max is not None:
+            parts.append(f"≤ {self.max:g}")
+        u = "" if self.unit == "-" else f" {self.unit}"
+        return f"{self.quantity} {' and '.join(parts)}{u}"
+
+    def margins(self, q: Any) -> list[Any]:
+        """Normalised margins ``g <= 0`` (one per side), for numbers, arrays or CasADi symbols."""
+        out = []
+        if self.max is not None:
+            out.append(q / self.max - 1)
+        if self.min is not None:
+            out.append(1 - q / self.min)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"name": self.name, "quantity": self.quantity, "unit": self.unit}
+        if self.max is not None:
+            d["max"] = self.max
+        if self.min is not None:
+            d["min"] = self.min
+        if self.ref:
+            d["ref"] = self.ref
+        return d
+
+
+#: The five conditions of Chapter 5 (Sec 5.3.1-5.3.5). 4 bar is absolute (Sec 5.3.4).
+CHAPTER5: tuple[Constraint, ...] = (
+    Constraint("jet_velocity", "jet_velocity_m_s", max=15.0, ref="Sec 5.3.1"),
+    Constraint("hose_velocity", "hose_velocity_m_s", max=7.5, ref="Sec 5.3.2"),
+    Constraint("weight_ratio", "weight_ratio", min=1.5, ref="Sec 5.3.3"),
+    Constraint("pump_pressure", "pump_pressure_abs_Pa", max=4.0e5, ref="Sec 5.3.4"),
+    Constraint("reynolds", "reynolds", min=60000.0, ref="Sec 5.3.5"),
+)
+
+_CONSTRAINT_KEYS = ("quantity", "max", "min", "enabled", "ref")
+
+
+def constraints_from_spec(spec: Mapping[str, Any] | Sequence[Constraint] | None,
+                          where: str = "[constraints]") -> list[Constraint]:
+    """Constraints from a scenario table (or a list of :class:`Constraint`, returned as is).
+
+    The table starts from the Chapter-5 set (``defaults = "chapter5"``, the default) or from none
+    (``defaults = "none"``). A sub-table named like a default edits it (any of quantity/max/min;
+    ``max``/``min`` given replace the default's limits on that side), ``enabled = false`` removes
+    it, a new name adds a constraint on any quantity of :data:`QUANTITIES`.
+    """
+    if spec is None:
+        return list(CHAPTER5)
+    if not isinstance(spec, Mapping):
+        out = list(spec)
+        for c in out:
+            if not isinstance(c, Constraint):
+                raise InputError(f"{where}: expected Constraint objects, got {c!r}")
+        _unique(out, where)
+        return out
+    defaults = spec.get("defaults", "chapter5")
+    if defaults not in ("chapter5", "none"):
+        raise InputError(f"{where}.defaults = {defaults!r}: expected 'chapter5' or 'none'")
+    base = {c.name: c for c in CHAPTER5} if defaults == "chapter5" else {}
+    out = dict(base)
+    for name, tab in spec.items():
+        if name == "defaults":
+            continue
+        w = f"{where}.{name}"
+        if not isinstance(tab, Mapping):
+            raise InputError(f"{w}: expected a table like {{ quantity = \"jet_velocity_m_s\", "
+                             f"max = 15 }} (or enabled = false)")
+        check_keys(tab, _CONSTRAINT_KEYS, w)
+        enabled = tab.get("enabled", True)
+        if not isinstance(enabled, bool):
+            raise InputError(f"{w}.enabled = {enabled!r}: expected true or false")
+        if not enabled:
+            if name not in base:
+                raise InputError(f"{w}: enabled = false on a constraint that does not exist"
+                                 f"{closest(name, base)} (defaults: {', '.join(base) or 'none'})")
+            out.pop(name, None)
+            continue
+        old = base.get(name)
+        quantity = tab.get("quantity", old.quantity if old else None)
+        if quantity is None:
+            raise InputError(f"{w}: missing 'quantity' (one of {', '.join(_QNAMES)})")
+        if not isinstance(quantity, str):
+            raise InputError(f"{w}.quantity = {quantity!r}: expected a quantity name")
+        if "max" in tab or "min" in tab or old is None or quantity != old.quantity:
+            mx, mn = tab.get("max"), tab.get("min")
+        else:
+            mx, mn = old.max, old.min
+        ref = tab.get("ref", old.ref if old else "scenario")
+        if not isinstance(ref, str):
+            raise InputError(f"{w}.ref = {ref!r}: expected a string")
+        try:
+            out[name] = Constraint(name, quantity, max=mx, min=mn, ref=ref)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
+    return list(out.values())
+
+
+def _unique(cs: Sequence[Constraint], where: str) -> None:
+    seen = set()
+    for c in cs:
+        if c.name in seen:
+            raise InputError(f"{where}: constraint name '{c.name}' used twice")
+        seen.add(c.name)
+
+
+# --------------------------------------------------------------------------------------------
+# grid
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Grid:
+    """A D1 × D2 grid [m] and the hover altitudes [m] it is checked at.
+
+    ``altitude_m`` is the design altitude at which every quantity is reported (Appendix B: 10 m);
+    ``check_altitudes_m`` are the altitudes at which the constraints must all hold (default: just
+    the design altitude; an altitude range adds its samples).
+    """
+
+    D1: np.ndarray
+    D2: np.ndarray
+    altitude_m: float = 10.0
+    check_altitudes_m: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("D1", "D2"):
+            a = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if a.size == 0:
+                raise InputError(f"grid {name}: empty (no diameters to sweep)")
+            if not np.all(np.isfinite(a)) or np.any(a <= 0):
+                raise InputError(f"grid {name}: diameters must be finite and > 0 m")
+            if a.size > 1 and np.any(np.diff(a) <= 0):
+                raise InputError(f"grid {name}: diameters must be strictly increasing")
+            object.__setattr__(self, name, a)
+        z = self.altitude_m
+        if isinstance(z, bool) or not isinstance(z, (int, float)) or not math.isfinite(z) or z <= 0:
+            raise InputError(f"grid altitude_m = {z!r}: expected a hover altitude > 0 m (the "
+                             f"weight ratio divides by the lifted water)")
+        object.__setattr__(self, "altitude_m", float(z))
+        cz = tuple(float(v) for v in (self.check_altitudes_m or (z,)))
+        for v in cz:
+            if not math.isfinite(v) or v <= 0:
+                raise InputError(f"grid check altitude {v!r}: expected > 0 m")
+        object.__setattr__(self, "check_altitudes_m", tuple(sorted(set(cz))))
+        if self.D1.size * self.D2.size > 50_000_000:
+            raise InputError(f"grid {self.D1.size} × {self.D2.size}: more than 5e7 points")
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.D1.size, self.D2.size)
+
+    @property
+    def altitudes(self) -> tuple[float, ...]:
+        """Design altitude first, then the other check altitudes."""
+        return (self.altitude_m,) + tuple(z for z in self.check_altitudes_m
+                                          if z != self.altitude_m)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"D1_m": self.D1, "D2_m": self.D2, "shape": list(self.shape),
+                "altitude_m": self.altitude_m, "check_altitudes_m": list(self.check_altitudes_m)}
+
+
+def _axis(spec: Mapping[str, Any], name: str, where: str, default: np.ndarray) -> np.ndarray:
+    keys = [k for k in (name, f"{name}_min", f"{name}_max", f"{name}_step", f"{name}_n")
+            if k in spec]
+    if not keys:
+        return default
+    if name in spec:
+        if len(keys) > 1:
+            raise InputError(f"{where}: give either {name} (a list) or {name}_min/_max/_step|_n, "
+                             f"not both")
+        v = spec[name]
+        if not isinstance(v, (list, tuple)) or any(isinstance(x, bool) or not isinstance(
+                x, (int, float)) for x in v):
+            raise InputError(f"{where}.{name} = {v!r}: expected a list of diameters in m")
+        if len(v) == 0:
+            raise InputError(f"{where}.{name} = []: empty grid")
+        return np.asarray(v, dtype=float)
+    for k in (f"{name}_min", f"{name}_max"):
+        if k not in spec:
+            raise InputError(f"{where}: missing '{k}' (or give the list {name} = [...])")
+    lo, hi = _num(spec, f"{name}_min", where), _num(spec, f"{name}_max", where)
+    if lo <= 0:
+        raise InputError(f"{where}.{name}_min = {lo!r}: expected a diameter > 0 m")
+    if hi < lo:
+        raise InputError(f"{where}: {name}_max = {hi:g} < {name}_min = {lo:g}: inverted grid")
+    if (f"{name}_step" in spec) == (f"{name}_n" in spec):
+        raise InputError(f"{where}: give exactly one of {name}_step and {name}_n")
+    if f"{name}_step" in spec:
+        step = _num(spec, f"{name}_step", where)
+        if step <= 0:
+            raise InputError(f"{where}.{name}_step = {step!r}: expected a step > 0 m")
+        # MATLAB's lo:step:hi, endpoint included when it falls on the grid (to rounding)
+        n = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9)) + 1
+        if n > 100_000:
+            raise InputError(f"{where}.{name}_step = {step!r}: {n} points on one axis (max 1e5)")
+        return lo + step * np.arange(n)
+    n = spec[f"{name}_n"]
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1 or n > 100_000:
+        raise InputError(f"{where}.{name}_n = {n!r}: expected an integer in [1, 100000]")
+    if n == 1 and hi != lo:
+        raise InputError(f"{where}.{name}_n = 1 needs {name}_min = {name}_max")
+    return np.linspace(lo, hi, n)
+
+
+def _num(tab: Mapping[str, Any], key: str, where: str) -> float:
+    v = tab[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"{where}.{key} = {v!r}: expected a finite number")
+    return float(v)
+
+
+_GRID_KEYS = tuple(f"{a}{s}" for a in ("D1", "D2") for s in ("", "_min", "_max", "_step", "_n")) \
+    + ("altitude_m", "altitude_range_m", "n_altitudes")
+
+#: Appendix B's grid: D1 0.08:0.01:0.15, D2 0.03:0.01:0.08 (MATLAB colon ranges).
+APPENDIX_B_D1 = 0.08 + 0.01 * np.arange(8)
+APPENDIX_B_D2 = 0.03 + 0.01 * np.arange(6)
+
+
+def grid_from_spec(spec: Mapping[str, Any] | Grid | None, where: str = "[grid]") -> Grid:
+    """A :class:`Grid` from a scenario table (keys: docs/sizing.md); None = Appendix B's grid."""
+    if isinstance(spec, Grid):
+        return spec
+    spec = dict(spec or {})
+    check_keys(spec, _GRID_KEYS, where)
+    D1 = _axis(spec, "D1", where, APPENDIX_B_D1)
+    D2 = _axis(spec, "D2", where, APPENDIX_B_D2)
+    zs, z = _altitudes(spec, where)
+    return Grid(D1, D2, altitude_m=z, check_altitudes_m=zs)
+
+
+def _altitudes(spec: Mapping[str, Any], where: str) -> tuple[tuple[float, ...], float]:
+    rng = spec.get("altitude_range_m")
+    if rng is None:
+        if "n_altitudes" in spec:
+            raise InputError(f"{where}.n_altitudes needs altitude_range_m = [z_min, z_max]")
+        z = _num(spec, "altitude_m", where) if "altitude_m" in spec else 10.0
+        if z <= 0:
+            raise InputError(f"{where}.altitude_m = {z!r}: expected a hover altitude > 0 m")
+        return (z,), z
+    if (not isinstance(rng, (list, tuple)) or len(rng) != 2 or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+            for x in rng)):
+        raise InputError(f"{where}.altitude_range_m = {rng!r}: expected [z_min, z_max] in m")
+    lo, hi = float(rng[0]), float(rng[1])
+    if lo <= 0 or hi < lo:
+        raise InputError(f"{where}.altitude_range_m = {rng!r}: expected 0 < z_min <= z_max")
+    n = spec.get("n_altitudes", 5)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2 or n > 200:
+        raise InputError(f"{where}.n_altitudes = {n!r}: expected an integer in [2, 200]")
+    zs = tuple(np.linspace(lo, hi, n)) if hi > lo else (lo,)
+    z = _num(spec, "altitude_m", where) if "altitude_m" in spec else hi
+    if z <= 0:
+        raise InputError(f"{where}.altitude_m = {z!r}: expected a hover altitude > 0 m")
+    return tuple(zs) + (z,), z
+
+
+# --------------------------------------------------------------------------------------------
+# the one point Function and its mapped (optionally compiled) form
+# --------------------------------------------------------------------------------------------
+def _substitute(p: ca.SX, values: Mapping[str, Any]) -> ca.SX:
+    """``p`` with the entries named in ``values`` (parameter keys) replaced by expressions."""
+    names = numeric_names()
+    entries = [p[i] for i in range(p.shape[0])]
+    for key, expr in values.items():
+        entries[names.index(key)] = expr
+    return ca.vertcat(*entries)
+
+
+@functools.lru_cache(maxsize=16)
+def point_function(conv: Conventions) -> ca.Function:
+    """``sizing(D1, D2, z, p) -> q``: every quantity of :data:`QUANTITIES` (in that order) at
+    hover altitude z [m] for hose D1 and nozzle D2 [m]; the D1/D2 entries of p are ignored."""
+    M = models(conv)
+    names = numeric_names()
+    D1, D2, z = ca.SX.sym("D1"), ca.SX.sym("D2"), ca.SX.sym("z")
+    p0 = ca.SX.sym("p", len(names))
+    p = _substitute(p0, {"jetpack.D1": D1, "jetpack.D2": D2})
+    g = p[names.index("env.g")]
+    m_dry = p[names.index("jetpack.m_dry")]
+    m = M.mass(z, p)
+    water = m - M.mass(0, p)
+    # F_T(ṁ, v=0) = ṁ² F_T(1, 0): exact hover flow from the model's thrust (Eq 3.16)
+    F1 = M.thrust(1, 0, p)[0]
+    mdot = ca.sqrt(m * g / F1)
+    F_T, vjT = M.thrust(mdot, 0, p)
+    h = M.hydraulics(mdot=mdot, z=z, v_i=0, p=p)
+    thrust_appB = mdot * h["vj"]                      # App. B: Ft = m_dot * vf
+    q = dict(
+        mass_flow_kg_s=mdot, jet_velocity_m_s=h["vj"], thrust_jet_velocity_m_s=vjT,
+        hose_velocity_m_s=h["vh"], reynolds=h["Re"], darcy_f=h["f"], thrust_N=F_T,
+        thrust_appB_N=thrust_appB, total_mass_kg=m, weight_N=m * g, hose_water_mass_kg=water,
+        weight_ratio=m / water, thrust_to_dry_weight=F_T / (m_dry * g),
+        thrust_appB_to_dry_weight=thrust_appB / (m_dry * g), head_loss_m=h["h_loss"],
+        pump_head_m=h["h_pump"], pump_pressure_gauge_Pa=h["p_gauge"],
+        pump_pressure_abs_Pa=h["p_abs"], flow_rate_m3_s=h["Q"], pump_power_W=h["P_hyd"],
+        motor_power_W=h["P_motor"])
+    assert list(q) == _QNAMES
+    return ca.Function("sizing", [D1, D2, z, p0], [ca.vertcat(*q.values())],
+                       ["D1", "D2", "z", "p"], ["q"])
+
+
+_CHUNK = 65536
+_COMPILE_MIN_POINTS = 200_000
+
+
+def _cache_dir() -> Path | None:
+    base = os.environ.get("JETOCP_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "jetocp")
+    for d in (Path(base) / "sweep", Path(tempfile.gettempdir()) / f"jetocp-{os.getuid()}"):
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            if os.access(d, os.W_OK):
+                return d
+        except OSError:
+            continue
+    return None
+
+
+@functools.lru_cache(maxsize=16)
+def _mapped(conv: Conventions, chunk: int, compiled: bool) -> tuple[ca.Function, str]:
+    """The point Function mapped over ``chunk`` points (z and p broadcast), in CasADi's virtual
+    machine or compiled to C (same expression graph, same IEEE operations: results agree to
+    the last bit on x86-64 with FMA contraction off)."""
+    F = point_function(conv)
+    Fm = F.map("sizing_map", "serial", chunk, [2, 3], [])
+    if not compiled:
+        return Fm, "casadi-vm"
+    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    cache = _cache_dir()
+    if cc is None or cache is None:
+        return Fm, "casadi-vm (no C compiler)"
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator("sizing_map.c", {"with_header": False})
+            cg.add(Fm)
+            cg.generate(tmp + os.sep)
+            src = Path(tmp, "sizing_map.c").read_text()
+        key = hashlib.sha256((src + cc).encode()).hexdigest()[:16]
+        name = f"jetocp_sizing_{key}"
+        so = cache / f"{name}.so"
+        if not so.exists():
+            c_path = cache / f"{name}.c"
+            c_path.write_text(src.replace("sizing_map", name))
+            fd, tmp_so = tempfile.mkstemp(suffix=".so", dir=cache)
+            os.close(fd)
+            subprocess.run([cc, "-O3", "-ffp-contract=off", "-fPIC", "-shared", str(c_path),
+                            "-o", tmp_so, "-lm"], check=True, capture_output=True, timeout=120)
+            os.replace(tmp_so, so)
+        return ca.external(name, str(so)), "compiled-c"
+    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
+        warnings.warn(f"jetocp sweep: compiling the sweep Function failed ({exc}); using "
+                      f"CasADi's virtual machine", RuntimeWarning, stacklevel=2)
+        return Fm, "casadi-vm (compile failed)"
+
+
+def _eval_points(params: Parameters, D1: np.ndarray, D2: np.ndarray, z: float,
+                 compile: bool | str = "auto", progress: Any = None) -> tuple[np.ndarray, str]:
+    """Quantities (N × nq) at the points (D1[i], D2[i]) [m] and altitude z [m]."""
+    D1 = np.ascontiguousarray(D1, dtype=float).reshape(-1)
+    D2 = np.ascontiguousarray(D2, dtype=float).reshape(-1)
+    N = D1.size
+    if compile == "auto":
+        compile = N >= _COMPILE_MIN_POINTS and not os.environ.get("JETOCP_NO_COMPILE")
+    chunk = _CHUNK if N > 4096 else 4096
+    Fm, how = _mapped(params.model, chunk, bool(compile))
+    nq = len(_QNAMES)
+    n_pad = -N % chunk
+    if n_pad:
+        D1 = np.concatenate([D1, np.full(n_pad, D1[-1])])
+        D2 = np.concatenate([D2, np.full(n_pad, D2[-1])])
+    out = np.empty((D1.size, nq))
+    pv = np.ascontiguousarray(params.vector())
+    zz = np.array([float(z)])
+    buf, run = Fm.buffer()
+    buf.set_arg(2, memoryview(zz))
+    buf.set_arg(3, memoryview(pv))
+    for s in range(0, D1.size, chunk):
+        # zero-copy: the mapped Function reads and writes the numpy memory directly (the output
+        # is nq × chunk column-major, i.e. chunk × nq row-major)
+        buf.set_arg(0, memoryview(D1[s:s + chunk]))
+        buf.set_arg(1, memoryview(D2[s:s + chunk]))
+        buf.set_res(0, memoryview(out[s:s + chunk].reshape(-1)))
+        run()
+        if progress is not None:
+            progress.update(min(chunk, N - s))
+    return out[:N], how
+
+
+def evaluate(params: Parameters, D1: Any, D2: Any, altitude_m: float = 10.0) -> dict[str, Any]:
+    """Every quantity at hover altitude z [m] for hose D1 and nozzle D2 [m] (scalars or arrays,
+    broadcast), from the sweep's Function."""
+    d1, d2 = np.broadcast_arrays(np.asarray(D1, dtype=float), np.asarray(D2, dtype=float))
+    q, _ = _eval_points(params, d1.reshape(-1), d2.reshape(-1), altitude_m, compile=False)
+    shape = d1.shape
+    return {k: (float(q[0, i]) if shape == () else q[:, i].reshape(shape))
+            for k, i in _QINDEX.items()}
+
+
+# --------------------------------------------------------------------------------------------
+# sweep
+# --------------------------------------------------------------------------------------------
+@dataclass
+class SweepResult:
+    """Quantities over a D1 × D2 grid (arrays indexed [i, j] = (D1[i], D2[j]), as Appendix B's
+    ``Ar1(i,j)``), the constraint margins and the feasible set."""
+
+    params: Parameters
+    grid: Grid
+    constraints: list[Constraint]
+    data: dict[str, np.ndarray]
+    margins: dict[str, np.ndarray]            # constraint -> worst normalised margin over altitudes
+    evaluator: str = "casadi-vm"
+    seconds: float = 0.0
+    tol: float = 1e-9
+
+    @property
+    def D1(self) -> np.ndarray:
+        return self.grid.D1
+
+    @property
+    def D2(self) -> np.ndarray:
+        return self.grid.D2
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """Boolean (n1, n2): every constraint met at every check altitude."""
+        ok = np.ones(self.grid.shape, dtype=bool)
+        for m in self.margins.values():
+            ok &= m <= self.tol
+        return ok
+
+    def violated(self) -> np.ndarray:
+        """Object array (n1, n2) of tuples: the names of the constraints excluding each point."""
+        names = list(self.margins)
+        bad = np.stack([self.margins[n] > self.tol for n in names], axis=-1) if names else \
+            np.zeros(self.grid.shape + (0,), dtype=bool)
+        out = np.empty(self.grid.shape, dtype=object)
+        for idx in np.ndindex(self.grid.shape):
+            out[idx] = tuple(n for n, b in zip(names, bad[idx]) if b)
+        return out
+
+    def best(self, quantity: str = "pump_power_W") -> dict[str, Any] | None:
+        """The feasible grid point with the smallest ``quantity`` (None if none is feasible)."""
+        feas = self.feasible
+        if not feas.any():
+            return None
+        v = np.where(feas, self.data[quantity], np.inf)
+        i, j = np.unravel_index(np.argmin(v), v.shape)
+        return self.point(i, j)
+
+    def point(self, i: int, j: int) -> dict[str, Any]:
+        d = {"D1_m": float(self.D1[i]), "D2_m": float(self.D2[j])}
+        d.update({k: float(v[i, j]) for k, v in self.data.items()})
+        d["violated"] = [n for n, m in self.margins.items() if m[i, j] > self.tol]
+        return d
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Flat columns (one row per grid point, D1 outer, D2 inner like App. B's loops)."""
+        D1, D2 = np.meshgrid(self.D1, self.D2, indexing="ij")
+        cols: dict[str, Any] = {"D1_m": D1.reshape(-1), "D2_m": D2.reshape(-1)}
+        for k in _QNAMES:
+            cols[k] = self.data[k].reshape(-1)
+        cols["feasible"] = self.feasible.reshape(-1)
+        cols["violated"] = np.array([";".join(v) for v in self.violated().reshape(-1)],
+                                    dtype=object)
+        return cols
+
+    def to_csv(self, path: str | Path) -> Path:
+        """grid.csv: D1_m, D2_m, one column per quantity (unit in the name), feasible, violated
+        (the names of the excluding constraints, ';'-separated)."""
+        path = Path(path)
+        cols = self.columns()
+        names = list(cols)
+        n = cols["D1_m"].size
+        num = np.column_stack([cols[k] for k in names[:-2]])
+        with open(path, "w", encoding="utf-8", newline="") as fh:
+            fh.write(",".join(names) + "\n")
+            step = 50_000
+            for s in range(0, n, step):
+                block = num[s:s + step]
+                feas = cols["feasible"][s:s + step]
+                viol = cols["violated"][s:s + step]
+                lines = [",".join(repr(float(x)) for x in row) + f",{bool(f)},{v}"
+                         for row, f, v in zip(block, feas, viol)]
+                fh.write("\n".join(lines) + "\n")
+        return path
+
+    def summary(self) -> dict[str, Any]:
+        """Counts, the best feasible design, the dissertation's choice and a plain message."""
+        feas = self.feasible
+        n = feas.size
+        n_feas = int(feas.sum())
+        excluded = {name: int((m > self.tol).sum()) for name, m in self.margins.items()}
+        only = {}
+        viol = self.violated()
+        for name in self.margins:
+            only[name] = int(sum(1 for v in viol.reshape(-1) if v == (name,)))
+        best = self.best()
+        choice = evaluate(self.params, *THESIS_CHOICE, self.grid.altitude_m)
+        choice_margins = _margins_at(self.params, self.constraints, *THESIS_CHOICE,
+                                     self.grid.altitudes)
+        choice.update(D1_m=THESIS_CHOICE[0], D2_m=THESIS_CHOICE[1],
+                      violated=[k for k, v in choice_margins.items() if v > self.tol],
+                      margins=choice_margins)
+        if n_feas:
+            msg = (f"{n_feas} of {n} grid points meet every constraint; lowest pump power "
+                   f"{best['pump_power_W'] / 1e3:.3f} kW at D1 = {best['D1_m'] * 1e3:.1f} mm, "
+                   f"D2 = {best['D2_m'] * 1e3:.1f} mm")
+        else:
+            msg = (f"NO grid point meets every constraint ({n} points); points excluded per "
+                   f"constraint: " + ", ".join(f"{k} {v}" for k, v in excluded.items()))
+        return {
+            "preset": self.params.name, "conventions": _conv_dict(self.params.model),
+            "grid": self.grid.to_dict(), "n_points": n, "n_feasible": n_feas,
+            "any_feasible": bool(n_feas), "message": msg,
+            "constraints": [c.to_dict() for c in self.constraints],
+            "excluded_by": excluded, "excluded_only_by": only,
+            "best_feasible": best, "thesis_choice": choice,
+            "evaluator": self.evaluator, "seconds": self.seconds,
+            "ranges": {k: [float(np.nanmin(v)), float(np.nanmax(v))] for k, v in self.data.items()},
+        }
+
+    def plot(self, out_dir: str | Path | None = None, quantities: Iterable[str] | None = None,
+             formats: Sequence[str] = ("png", "svg"), optimum: tuple[float, float] | None = None,
+             optimum_label: str = "optimum", resample: int = 161) -> list[Any]:
+        """One contour map per quantity over (D1, D2) [mm] (Fig 5.2-5.7): infeasible region
+        hatched, constraint boundaries drawn and labelled, the dissertation's (100, 50) mm and
+        the optimum (``optimum`` or the best feasible grid point) marked, the grid points dotted.
+
+        A grid coarser than ``resample`` points per axis is drawn from the same Function
+        evaluated on a ``resample``² grid over its box, so contours and constraint boundaries
+        are the model's, not straight lines between Appendix B's 1-cm points.
+        Saves ``<out_dir>/<quantity>.<fmt>``; returns the paths (or the figures if no out_dir).
+        """
+        import matplotlib
+        if out_dir is not None:
+            matplotlib.use("Agg", force=False)
+        import matplotlib.pyplot as plt
+        qs = list(quantities) if quantities is not None else list(_PLOT_DEFAULT)
+        for q in qs:
+            if q not in QUANTITIES:
+                raise InputError(f"plot quantity {q!r}: unknown{closest(q, _QNAMES)}")
+        if optimum is None:
+            b = self.best()
+            optimum = (b["D1_m"], b["D2_m"]) if b else None
+            optimum_label = "best grid point"
+        view = self
+        if min(self.grid.shape) >= 2 and min(self.grid.shape) < resample:
+            g = self.grid
+            view = sweep(self.params, Grid(np.linspace(g.D1[0], g.D1[-1], resample),
+                                           np.linspace(g.D2[0], g.D2[-1], resample),
+                                           g.altitude_m, g.check_altitudes_m),
+                         self.constraints, progress=False, tol=self.tol)
+        out: list[Any] = []
+        X, Y = np.meshgrid(view.D1 * 1e3, view.D2 * 1e3, indexing="ij")
+        worst = np.max(np.stack(list(view.margins.values())), axis=0) if view.margins else \
+            np.full(view.grid.shape, -1.0)
+        can_contour = min(view.grid.shape) >= 2
+        none_ok = not self.feasible.any()
+        for q in qs:
+            unit, desc, ref = QUANTITIES[q]
+            fig, ax = plt.subplots(figsize=(7.2, 5.4))
+            Z = view.data[q]
+            if can_contour:
+                cf = ax.contourf(X, Y, Z, levels=20, cmap="viridis")
+                fig.colorbar(cf, ax=ax, label=f"{q} [{unit}]")
+                if (worst > view.tol).any():
+                    top = max(float(np.nanmax(worst)), view.tol) * 2 + 1
+                    ax.contourf(X, Y, worst, levels=[view.tol, top], colors="none",
+                                hatches=["///"])
+                for c in view.constraints:
+                    m = view.margins[c.name]
+                    if np.nanmin(m) < 0 < np.nanmax(m):
+                        cs = ax.contour(X, Y, m, levels=[0.0], colors="w", linewidths=1.4,
+                                        linestyles="--")
+                        ax.clabel(cs, fmt={0.0: c.label()}, fontsize=7, inline=True)
+                gx, gy = np.meshgrid(self.D1 * 1e3, self.D2 * 1e3, indexing="ij")
+                ax.plot(gx.reshape(-1), gy.reshape(-1), ".", color="0.85", ms=2,
+                        label="grid points") if self.grid.D1.size * self.grid.D2.size <= 5000 \
+                    else None
+            else:
+                sc = ax.scatter(X.reshape(-1), Y.reshape(-1), c=Z.reshape(-1), cmap="viridis")
+                fig.colorbar(sc, ax=ax, label=f"{q} [{unit}]")
+            ax.plot(THESIS_CHOICE[0] * 1e3, THESIS_CHOICE[1] * 1e3, "o", mfc="none", mec="r",
+                    ms=10, mew=2, label="dissertation (100, 50) mm")
+            if optimum is not None:
+                ax.plot(optimum[0] * 1e3, optimum[1] * 1e3, "*", color="orange", mec="k", ms=14,
+                        label=f"{optimum_label} ({optimum[0] * 1e3:.1f}, "
+                              f"{optimum[1] * 1e3:.1f}) mm")
+            feas_txt = "  — NO FEASIBLE POINT" if none_ok else ""
+            ax.set_title(f"{desc} ({ref})\n{self.params.name} preset, hover at "
+                         f"{self.grid.altitude_m:g} m; hatched: infeasible{feas_txt}", fontsize=9)
+            ax.set_xlabel("feed-hose diameter D1 [mm]")
+            ax.set_ylabel("nozzle diameter D2 [mm]")
+            ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+            fig.tight_layout()
+            if out_dir is None:
+                out.append(fig)
+                continue
+            for fmt in formats:
+                path = Path(out_dir) / f"{q}.{fmt}"
+                fig.savefig(path, dpi=110)
+                out.append(path)
+            plt.close(fig)
+        return out
+
+
+#: Fig 5.2-5.7 and the other Appendix-B maps.
+_PLOT_DEFAULT = ("jet_velocity_m_s", "hose_velocity_m_s", "weight_N", "weight_ratio",
+                 "pump_pressure_abs_Pa", "reynolds", "pump_power_W", "mass_flow_kg_s",
+                 "thrust_appB_N", "head_loss_m", "thrust_appB_to_dry_weight", "flow_rate_m3_s",
+                 "pump_head_m", "motor_power_W")
+
+
+def _conv_dict(conv: Conventions) -> dict[str, Any]:
+    import dataclasses
+    return dataclasses.asdict(conv)
+
+
+def _margins_at(params: Parameters, cs: Sequence[Constraint], D1: float, D2: float,
+                altitudes: Iterable[float]) -> dict[str, float]:
+    out: dict[str, float] = {c.name: -math.inf for c in cs}
+    for z in altitudes:
+        q = evaluate(params, D1, D2, z)
+        for c in cs:
+            out[c.name] = max(out[c.name], max(c.margins(q[c.quantity])))
+    return out
+
+
+def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
+          constraints: Sequence[Constraint] | Mapping[str, Any] | None = None, *,
+          compile: bool | str = "auto", progress: bool = True, tol: float = 1e-9) -> SweepResult:
+    """Evaluate every quantity of :data:`QUANTITIES` over a D1 × D2 grid at hover.
+
+    ``grid``: a :class:`Grid` or a ``[grid]`` table (default: Appendix B's D1 0.08:0.01:0.15 ×
+    D2 0.03:0.01:0.08 m at 10 m). ``constraints``: :class:`Constraint` list or a
+    ``[constraints]`` table (default: :data:`CHAPTER5`). ``compile``: compile the mapped Function
+    to C ('auto': for grids of 2e5 points or more, if a C compiler is found).
+    A point is feasible if every constraint margin is <= ``tol`` at every check altitude.
+    """
+    from .output import Progress
+    g = grid_from_spec(grid)
+    cs = constraints_from_spec(constraints)
+    t0 = time.perf_counter()
+    D1, D2 = np.meshgrid(g.D1, g.D2, indexing="ij")
+    n = D1.size
+    margins: dict[str, np.ndarray] = {c.name: np.full(n, -np.inf) for c in cs}
+    data: dict[str, np.ndarray] = {}
+    how = ""
+    bar = Progress(n * len(g.altitudes), "jetocp sweep") if progress else None
+    try:
+        for k, z in enumerate(g.altitudes):
+            q, how = _eval_points(params, D1.reshape(-1), D2.reshape(-1), z, compile, bar)
+            if k == 0:
+                data = {name: q[:, i].reshape(g.shape).copy() for name, i in _QINDEX.items()}
+            if z in g.check_altitudes_m:
+                for c in cs:
+                    for m in c.margins(q[:, _QINDEX[c.quantity]]):
+                        np.maximum(margins[c.name], m, out=margins[c.name])
+    finally:
+        if bar is not None:
+            bar.close()
+    return SweepResult(params=params, grid=g, constraints=cs, data=data,
+                       margins={k: v.reshape(g.shape) for k, v in margins.items()},
+                       evaluator=how, seconds=time.perf_counter() - t0, tol=tol)
+
+
+# --------------------------------------------------------------------------------------------
+# the sizing NLP
+# --------------------------------------------------------------------------------------------
+_NLP_KEYS = ("variables", "objective", "aggregate", "D1_bounds_m", "D2_bounds_m",
+             "n_nozzles_bounds", "L_bounds_m", "check_grid_n", "max_iter", "tol",
+             "sensitivities", "wide_box_D1_m", "wide_box_D2_m")
+_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_INFEASIBLE = ("Infeasible_Problem_Detected", "Restoration_Failed",
+               "Search_Direction_Becomes_Too_Small", "Error_In_Step_Computation",
+               "Not_Enough_Degrees_Of_Freedom")
+
+
+@dataclass(frozen=True)
+class NLPOptions:
+    """The sizing NLP: which variables, their bounds, the objective (any quantity, minimised at
+    the design altitude, or its max/mean over the check altitudes), solver settings."""
+
+    variables: tuple[str, ...] = ("D1", "D2")
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    objective: str = "pump_power_W"
+    aggregate: str = "design"
+    check_grid_n: int = 400
+    max_iter: int = 300
+    tol: float = 1e-10
+    sensitivities: bool = True
+    wide_box: Mapping[str, tuple[float, float]] = field(
+        default_factory=lambda: {"D1": (0.02, 0.6), "D2": (0.01, 0.3)})
+
+    def __post_init__(self) -> None:
+        for v in self.variables:
+            if v not in NLP_VARIABLES:
+                raise InputError(f"[nlp].variables: {v!r} unknown{closest(v, NLP_VARIABLES)} "
+                                 f"(allowed: {', '.join(NLP_VARIABLES)})")
+        if len(set(self.variables)) != len(self.variables):
+            raise InputError("[nlp].variables: a variable is listed twice")
+        if "D1" not in self.variables or "D2" not in self.variables:
+            raise InputError("[nlp].variables must contain 'D1' and 'D2'")
+        if self.objective not in QUANTITIES:
+            raise InputError(f"[nlp].objective = {self.objective!r}: unknown"
+                             f"{closest(self.objective, _QNAMES)}")
+        if self.aggregate not in ("design", "max", "mean"):
+            raise InputError(f"[nlp].aggregate = {self.aggregate!r}: expected 'design', 'max' "
+                             f"or 'mean'")
+        for k, (lo, hi) in dict(self.bounds).items():
+            if k not in NLP_VARIABLES:
+                raise InputError(f"[nlp] bounds of unknown variable {k!r}")
+            if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0 or hi < lo:
+                raise InputError(f"[nlp].{k} bounds = [{lo!r}, {hi!r}]: expected 0 < lower <= "
+                                 f"upper")
+
+
+def nlp_from_spec(spec: Mapping[str, Any] | NLPOptions | None, grid: Grid,
+                  where: str = "[nlp]") -> NLPOptions:
+    """:class:`NLPOptions` from a scenario table; D1/D2 bounds default to the grid's box."""
+    if isinstance(spec, NLPOptions):
+        opts = spec
+        spec_b = dict(opts.bounds)
+    else:
+        spec = dict(spec or {})
+        check_keys(spec, _NLP_KEYS, where)
+        kw: dict[str, Any] = {}
+        if "variables" in spec:
+            v = spec["variables"]
+            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+                raise InputError(f"{where}.variables = {v!r}: expected a list like "
+                                 f"[\"D1\", \"D2\", \"n_nozzles\", \"L\"]")
+            kw["variables"] = tuple(v)
+        for k in ("objective", "aggregate"):
+            if k in spec:
+                if not isinstance(spec[k], str):
+                    raise InputError(f"{where}.{k} = {spec[k]!r}: expected a string")
+                kw[k] = spec[k]
+        for k, lo, hi in (("check_grid_n", 2, 3000), ("max_iter", 1, 100000)):
+            if k in spec:
+                v = spec[k]
+                if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                    raise InputError(f"{where}.{k} = {v!r}: expected an integer in [{lo}, {hi}]")
+                kw[k] = v
+        if "tol" in spec:
+            t = spec["tol"]
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 < t < 1:
+                raise InputError(f"{where}.tol = {t!r}: expected a number in (0, 1)")
+            kw["tol"] = float(t)
+        if "sensitivities" in spec:
+            if not isinstance(spec["sensitivities"], bool):
+                raise InputError(f"{where}.sensitivities: expected true or false")
+            kw["sensitivities"] = spec["sensitivities"]
+        spec_b = {}
+        for var, key in (("D1", "D1_bounds_m"), ("D2", "D2_bounds_m"),
+                         ("n_nozzles", "n_nozzles_bounds"), ("L", "L_bounds_m")):
+            if key in spec:
+                spec_b[var] = _pair(spec[key], f"{where}.{key}")
+        wide = {}
+        for var, key in (("D1", "wide_box_D1_m"), ("D2", "wide_box_D2_m")):
+            if key in spec:
+                wide[var] = _pair(spec[key], f"{where}.{key}")
+        if wide:
+            kw["wide_box"] = {**NLPOptions().wide_box, **wide}
+        opts = NLPOptions(**kw)
+    b = {"D1": (float(grid.D1[0]), float(grid.D1[-1])),
+         "D2": (float(grid.D2[0]), float(grid.D2[-1])),
+         "n_nozzles": (1.0, 4.0), "L": (grid.altitude_m + 1.0, 50.0)}
+    b.update(spec_b)
+    for var in opts.variables:
+        lo, hi = b[var]
+        if var == "n_nozzles" and (lo < 1 or hi > 8):
+            raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: expected within "
+                             f"[1, 8]")
+    return replace(opts, bounds={v: b[v] for v in opts.variables})
+
+
+def _pair(v: Any, where: str) -> tuple[float, float]:
+    if (not isinstance(v, (list, tuple)) or len(v) != 2 or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+            for x in v)):
+        raise InputError(f"{where} = {v!r}: expected [lower, upper]")
+    lo, hi = float(v[0]), float(v[1])
+    if lo <= 0:
+        raise InputError(f"{where} = {v!r}: wrong sign, expected a lower bound > 0")
+    if hi < lo:
+        raise InputError(f"{where} = {v!r}: inverted bounds (upper < lower)")
+    return lo, hi
+
+
+@dataclass
+class SizingResult:
+    """The solution of the sizing NLP (or, ``status == 'infeasible'``, the least-violating
+    design and what would admit one)."""
+
+    status: str                       # 'optimal' | 'infeasible'
+    ipopt_status: str
+    design: dict[str, float]          # variable -> value (D1, D2 [m], n_nozzles, L [m])
+    objective: str
+    objective_value: float
+    quantities: dict[str, float]      # every quantity at the design altitude (sweep Function)
+    margins: dict[str, float]         # constraint -> worst normalised margin over altitudes
+    active_constraints: list[dict[str, Any]]
+    sensitivities: dict[str, dict[str, float]]
+    grid_check: dict[str, Any]
+    params: Parameters
+    grid: Grid
+    constraints: list[Constraint]
+    options: NLPOptions
+    infeasibility: dict[str, Any] | None = None
+    relaxation: dict[str, Any] | None = None   # n_nozzles: the continuous relaxation
+    iterations: int = 0
+    seconds: float = 0.0
+    sweep: SweepResult | None = None
+
+    @property
+    def feasible(self) -> bool:
+        return self.status == "optimal"
+
+    def summary(self) -> dict[str, Any]:
+        d = self.design
+        q = self.quantities
+        out: dict[str, Any] = {
+            "status": self.status, "ipopt_status": self.ipopt_status,
+            "preset": self.params.name, "conventions": _conv_dict(self.params.model),
+            "D1_m": d["D1"], "D2_m": d["D2"],
+            "n_nozzles": d.get("n_nozzles", self.params.jetpack.n_nozzles),
+            "L_m": d.get("L", self.params.hydraulics.L),
+            "pump_power_W": q["pump_power_W"],
+            "objective": self.objective, "objective_value": self.objective_value,
+            "altitude_m": self.grid.altitude_m,
+            "check_altitudes_m": list(self.grid.check_altitudes_m),
+            "active_constraints": self.active_constraints,
+            "margins": self.margins,
+            "constraints": [c.to_dict() for c in self.constraints],
+            "variables": {v: {"value": d[v], "bounds": list(self.options.bounds[v]),
+                              "unit": _VAR_UNITS[v]} for v in self.options.variables},
+            "quantities": q, "sensitivities": self.sensitivities,
+            "grid_check": self.grid_check, "iterations": self.iterations,
+            "seconds": self.seconds,
+        }
+        if self.infeasibility is not None:
+            out["infeasibility"] = self.infeasibility
+        if self.relaxation is not None:
+            out["continuous_relaxation"] = self.relaxation
+        return out
+
+    def message(self) -> str:
+        d, q = self.design, self.quantities
+        if self.status == "optimal":
+            act = ", ".join(a["name"] for a in self.active_constraints) or "none"
+            return (f"optimum: D1 = {d['D1'] * 1e3:.2f} mm, D2 = {d['D2'] * 1e3:.2f} mm, pump "
+                    f"power {q['pump_power_W'] / 1e3:.3f} kW at {self.grid.altitude_m:g} m; "
+                    f"active: {act}")
+        inf = self.infeasibility or {}
+        return (f"NO design meets the constraints: least-violating design D1 = "
+                f"{d['D1'] * 1e3:.2f} mm, D2 = {d['D2'] * 1e3:.2f} mm exceeds "
+                f"{', '.join(inf.get('conflicting', []))} by up to "
+                f"{100 * inf.get('max_violation', float('nan')):.2f} %")
+
+
+class _NLP:
+    """One sizing NLP built once; re-solved with new parameters, bounds and limits."""
+
+    def __init__(self, params: Parameters, cs: Sequence[Constraint], grid: Grid,
+                 opts: NLPOptions, mode: str = "optimal", soft: Iterable[str] | None = None):
+        """mode 'optimal': minimise the objective s.t. every g <= 0. mode 'minmax': minimise t
+        s.t. g <= t for the ``soft`` constraints (default all) and g <= 0 for the others."""
+        self.params, self.cs, self.grid, self.opts, self.mode = params, list(cs), grid, opts, mode
+        self.soft = None if soft is None else set(soft)
+        F = point_function(params.model)
+        nv = len(opts.variables)
+        x = ca.SX.sym("x", nv + (1 if mode == "minmax" else 0))
+        P = ca.SX.sym("p", len(numeric_names()))
+        # limits are NLP parameters too, so "what limit would admit a design" re-solves
+        lim = ca.SX.sym("lim", sum(len(c.margins(1.0)) for c in cs))
+        xs = {v: x[i] for i, v in enumerate(opts.variables)}
+        pe = _substitute(P, {NLP_VARIABLES[v]: xs[v] for v in opts.variables})
+        D1, D2 = xs["D1"], xs["D2"]
+        alts = grid.altitudes
+        qz = {z: F(D1, D2, z, pe) for z in alts}
+        obj_vals = [qz[z][_QINDEX[opts.objective]] for z in
+                    (alts if opts.aggregate != "design" else alts[:1])]
+        self.obj_scale = 1.0
+        g_list, self.g_info = [], []
+        for z in grid.check_altitudes_m:
+            k = 0
+            for c in cs:
+                q = qz[z][_QINDEX[c.quantity]]
+                for side in (("max",) if c.max is not None else ()) + \
+                        (("min",) if c.min is not None else ()):
+                    # normalised with the (parametric) limit: q/lim - 1 or 1 - q/lim
+                    g_list.append(q / lim[k] - 1 if side == "max" else 1 - q / lim[k])
+                    self.g_info.append((c.name, side, z, k))
+                    k += 1
+        self.n_lim = lim.shape[0]
+        if mode == "minmax":
+            t = x[nv]
+            f = t
+            g = ca.vertcat(*[gi - t if self.soft is None or info[0] in self.soft else gi
+                             for gi, info in zip(g_list, self.g_info)])
+        else:
+            if opts.aggregate == "max":
+                raw = ca.mmax(ca.vertcat(*obj_vals))
+            elif opts.aggregate == "mean":
+                raw = sum(obj_vals) / len(obj_vals)
+            else:
+                raw = obj_vals[0]
+            self.raw_obj = ca.Function("obj", [x, P], [raw])
+            s = ca.SX.sym("s")   # objective scale (parameter)
+            f = raw / s
+            g = ca.vertcat(*g_list)
+        self.g_fun = ca.Function("g", [x, P, lim], [ca.vertcat(*g_list)])
+        pp = ca.vertcat(P, lim) if mode == "minmax" else ca.vertcat(P, lim, s)
+        ipopt = {"max_iter": opts.max_iter, "tol": opts.tol, "print_level": 0,
+                 "sb": "yes", "acceptable_tol": 1e-7, "mu_strategy": "adaptive",
+                 "bound_relax_factor": 0.0}
+        self.solver = ca.nlpsol("sizing", "ipopt", {"x": x, "p": pp, "f": f, "g": g},
+                                {"ipopt": ipopt, "print_time": False, "error_on_fail": False})
+        self.nv = nv
+
+    def limits(self, cs: Sequence[Constraint] | None = None) -> np.ndarray:
+        cs = self.cs if cs is None else cs
+        vals = []
+        for c in cs:
+            if c.max is not None:
+                vals.append(c.max)
+            if c.min is not None:
+                vals.append(c.min)
+        return np.array(vals)
+
+    def solve(self, x0: Sequence[float], bounds: Mapping[str, tuple[float, float]] | None = None,
+              p: np.ndarray | None = None, lim: np.ndarray | None = None,
+              scale: float = 1.0, t_min: float = 0.0) -> dict[str, Any]:
+        b = dict(self.opts.bounds)
+        b.update(bounds or {})
+        lbx = [b[v][0] for v in self.opts.variables]
+        ubx = [b[v][1] for v in self.opts.variables]
+        x0 = list(x0)
+        if self.mode == "minmax":
+            lbx.append(t_min)
+            ubx.append(ca.inf)
+        p = self.params.vector() if p is None else p
+        lim = self.limits() if lim is None else lim
+        pp = np.concatenate([p, lim] + ([] if self.mode == "minmax" else [[scale]]))
+        ng = self.solver.size1_out("g")
+        sol = self.solver(x0=x0, p=pp, lbx=lbx, ubx=ubx, lbg=-np.inf * np.ones(ng),
+                          ubg=np.zeros(ng))
+        st = self.solver.stats()
+        return {"x": np.array(sol["x"]).reshape(-1), "f": float(sol["f"]),
+                "g": np.array(sol["g"]).reshape(-1), "lam_g": np.array(sol["lam_g"]).reshape(-1),
+                "lam_x": np.array(sol["lam_x"]).reshape(-1),
+                "lam_p": np.array(sol["lam_p"]).reshape(-1), "status": st["return_status"],
+                "success": bool(st["success"]) or st["return_status"] in _SUCCESS,
+                "iter": int(st.get("iter_count", 0)), "pp": pp, "lbx": lbx, "ubx": ubx}
+
+
+def _start(sw: SweepResult, opts: NLPOptions, params: Parameters, quantity: str) -> list[float]:
+    """Initial guess: the best feasible coarse-grid point, else the least-violating one."""
+    feas = sw.feasible
+    if feas.any():
+        v = np.where(feas, sw.data[quantity], np.inf)
+    else:
+        v = np.max(np.stack([np.maximum(m, 0) for m in sw.margins.values()]), axis=0)
+    i, j = np.unravel_index(np.argmin(v), v.shape)
+    x0 = [float(sw.D1[i]), float(sw.D2[j])]
+    for var in opts.variables[2:]:
+        lo, hi = opts.bounds[var]
+        cur = float(params.get(NLP_VARIABLES[var]))
+        x0.append(min(max(cur, lo), hi))
+    return x0
+
+
+def _params_at(params: Parameters, opts: NLPOptions, x: Sequence[float]) -> Parameters:
+    """The parameter set with the NLP variables set to x (D1/D2 bypass the D2 < D1 rule)."""
+    vals = {NLP_VARIABLES[v]: float(x[i]) for i, v in enumerate(opts.variables)
+            if v not in ("D1", "D2")}
+    if "n_nozzles" in vals:
+        vals["jetpack.n_nozzles"] = int(round(vals["jetpack.n_nozzles"]))
+    return params.override(vals) if vals else params
+
+
+def _p_vector(params: Parameters, opts: NLPOptions, x: Sequence[float]) -> np.ndarray:
+    p = params.vector().copy()
+    names = numeric_names()
+    for i, v in enumerate(opts.variables):
+        p[names.index(NLP_VARIABLES[v])] = x[i]
+    return p
+
+
+def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
+         constraints: Sequence[Constraint] | Mapping[str, Any] | None = None,
+         nlp: NLPOptions | Mapping[str, Any] | None = None, *,
+         progress: bool = False) -> SizingResult:
+    """Solve the continuous sizing NLP with IPOPT (CasADi).
+
+    minimise  objective(D1, D2[, n_nozzles, L])  (default pump power at the design altitude)
+    s.t.      every constraint at every check altitude (normalised, g <= 0), variable bounds.
+
+    Returns a :class:`SizingResult`: status 'optimal' (re-checked feasible with the sweep's
+    Function, compared with a fine grid), or 'infeasible' when no design in the bounds meets the
+    constraints (the least-violating design, the conflicting constraints, the limit each one
+    would need alone and whether a wider box admits a design). Raises :class:`SolverError` when
+    IPOPT fails to converge on a problem that has feasible designs.
+    """
+    t0 = time.perf_counter()
+    g = grid_from_spec(grid)
+    cs = constraints_from_spec(constraints)
+    opts = nlp_from_spec(nlp, g)
+    if not cs:
+        raise InputError("[constraints]: no constraint left; the minimum pump power is then at "
+                         "the bounds, nothing to size")
+    # a coarse sweep over the box for the initial guess (every variable beyond D1/D2 at its
+    # current value, clipped to its bounds)
+    base = params
+    extra = {NLP_VARIABLES[v]: (int(round(x)) if v == "n_nozzles" else x)
+             for v, x in zip(opts.variables[2:], _start_extra(opts, params))}
+    base_start = params.override(extra) if extra else params
+    (lo1, hi1), (lo2, hi2) = opts.bounds["D1"], opts.bounds["D2"]
+    coarse = Grid(np.linspace(lo1, hi1, 41) if hi1 > lo1 else np.array([lo1]),
+                  np.linspace(lo2, hi2, 41) if hi2 > lo2 else np.array([lo2]),
+                  g.altitude_m, g.check_altitudes_m)
+    sw0 = sweep(base_start, coarse, cs, progress=False)
+    x0 = _start(sw0, opts, base_start, opts.objective)
+    prob = _NLP(base, cs, g, opts)
+    scale = max(abs(float(prob.raw_obj(x0, _p_vector(base, opts, x0)))), 1e-12)
+    sol = prob.solve(x0, scale=scale)
+    relaxation = None
+    if sol["success"] and "n_nozzles" in opts.variables:
+        sol, relaxation = _integer_nozzles(prob, sol, opts, scale)
+    if not sol["success"]:
+        # IPOPT's infeasibility verdict is local: if a fine grid has feasible points, restart
+        # from the best one before believing it
+        n = opts.check_grid_n
+        fine0 = Grid(np.linspace(lo1, hi1, n) if hi1 > lo1 else np.array([lo1]),
+                     np.linspace(lo2, hi2, n) if hi2 > lo2 else np.array([lo2]),
+                     g.altitude_m, g.check_altitudes_m)
+        swf = sweep(base_start, fine0, cs, progress=progress)
+        if not swf.feasible.any():
+            return _infeasible_or_fail(base, cs, g, opts, sol, x0, t0, progress)
+        first = sol
+        sol = prob.solve(_start(swf, opts, base_start, opts.objective), scale=scale)
+        if sol["success"] and "n_nozzles" in opts.variables:
+            sol, relaxation = _integer_nozzles(prob, sol, opts, scale)
+        if not sol["success"]:
+            raise SolverError(f"IPOPT did not converge (status {first['status']}, then "
+                              f"{sol['status']} from the best of {int(swf.feasible.sum())} "
+                              f"feasible grid points): no result", sol)
+    x = sol["x"]
+    pr = _params_at(base, opts, x)
+    margins = _margins_at(pr, cs, x[0], x[1], g.check_altitudes_m)
+    worst = max(margins.values())
+    if worst > 1e-6:
+        raise SolverError(f"IPOPT reported {sol['status']} but the design violates "
+                          f"{max(margins, key=margins.get)} by {100 * worst:.3g} % when "
+                          f"re-evaluated with the sweep Function: not reporting it", sol)
+    q = evaluate(pr, x[0], x[1], g.altitude_m)
+    design = {v: float(x[i]) for i, v in enumerate(opts.variables)}
+    active = _active(prob, sol, opts, scale)
+    sens = _sensitivities(prob, sol, opts, scale, base) if opts.sensitivities else {}
+    obj_value = float(sol["f"]) * scale
+    check, fine = _grid_check(pr, g, cs, opts, design, obj_value, progress)
+    return SizingResult(
+        status="optimal", ipopt_status=sol["status"], design=design, objective=opts.objective,
+        objective_value=obj_value, quantities=q, margins=margins, active_constraints=active,
+        sensitivities=sens, grid_check=check, params=pr, grid=g, constraints=cs, options=opts,
+        relaxation=relaxation, iterations=sol["iter"], seconds=time.perf_counter() - t0,
+        sweep=fine)
+
+
+def _start_extra(opts: NLPOptions, params: Parameters) -> list[float]:
+    out = []
+    for var in opts.variables[2:]:
+        lo, hi = opts.bounds[var]
+        cur = float(params.get(NLP_VARIABLES[var]))
+        out.append(min(max(cur, lo), hi))
+    return out
+
+
+def _integer_nozzles(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: float
+                     ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Round the relaxed nozzle count: re-solve with n fixed at each neighbouring integer."""
+    k = opts.variables.index("n_nozzles")
+    n_rel = float(sol["x"][k])
+    relax = {"n_nozzles": n_rel, "objective_value": sol["f"] * scale, "status": sol["status"]}
+    lo, hi = opts.bounds["n_nozzles"]
+    best = None
+    for n in sorted({math.floor(n_rel), math.ceil(n_rel)}):
+        if n < lo - 1e-9 or n > hi + 1e-9 or n < 1:
+            continue
+        x0 = sol["x"].copy()
+        x0[k] = n
+        s = prob.solve(x0, bounds={"n_nozzles": (float(n), float(n))}, scale=scale)
+        if s["success"] and (best is None or s["f"] < best["f"]):
+            best = s
+    if best is None:
+        fail = dict(sol)
+        fail["success"] = False
+        fail["status"] = "no integer nozzle count feasible near the relaxation"
+        return fail, relax
+    return best, relax
+
+
+def _active(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: float
+            ) -> list[dict[str, Any]]:
+    """Constraints and bounds at their limit, with multipliers in objective units: the change of
+    the optimum per unit relative tightening (constraints) or per unit of the variable (bounds)."""
+    out = []
+    for (name, side, z, k), gi, lam in zip(prob.g_info, sol["g"], sol["lam_g"]):
+        if gi > -1e-6 and abs(lam) > 1e-9:
+            out.append({"name": name, "side": side, "altitude_m": z, "margin": float(gi),
+                        "multiplier": float(lam * scale),
+                        "meaning": f"d({opts.objective})/d(relative margin); tightening the "
+                                   f"limit by 1 % raises it by ~{0.01 * lam * scale:.4g}"})
+    for i, v in enumerate(opts.variables):
+        lam = float(sol["lam_x"][i]) * scale
+        lo, hi = opts.bounds[v]
+        x = float(sol["x"][i])
+        if abs(lam) > 1e-9 and (abs(x - lo) < 1e-7 * max(1, lo) or abs(x - hi) < 1e-7 * max(1, hi)):
+            out.append({"name": f"{v}_{'lower' if abs(x - lo) <= abs(x - hi) else 'upper'}_bound",
+                        "side": "bound", "value": x, "multiplier": lam,
+                        "meaning": f"d({opts.objective})/d({v} bound) [{_VAR_UNITS[v]}^-1]"})
+    return out
+
+
+def _sensitivities(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: float,
+                   params: Parameters) -> dict[str, dict[str, float]]:
+    """d(objective*)/d(param) from IPOPT's multipliers (lam_p = ∇_p of the Lagrangian, the
+    envelope theorem), and d(D1*, D2*)/d(param) by central re-solves (warm-started), for every
+    numeric parameter with a non-zero effect."""
+    names = numeric_names()
+    p0 = sol["pp"][:len(names)]
+    # CasADi's lam_p is minus the parameter gradient of the Lagrangian (checked against
+    # finite-difference re-solves in tests/test_sizing.py): d(obj*)/dp = -lam_p
+    lam_p = -sol["lam_p"][:len(names)] * scale
+    obj = sol["f"] * scale
+    skip = {NLP_VARIABLES[v] for v in opts.variables}
+    out: dict[str, dict[str, float]] = {}
+    for i, name in enumerate(names):
+        if name in skip or abs(lam_p[i]) * max(abs(p0[i]), 1e-12) < 1e-9 * max(abs(obj), 1):
+            continue
+        d = {"value": float(p0[i]), "dobj_dp": float(lam_p[i]),
+             "elasticity": float(lam_p[i] * p0[i] / obj) if obj else float("nan")}
+        h = 1e-4 * max(abs(p0[i]), 1e-8)
+        xs = []
+        for sgn in (1, -1):
+            pv = p0.copy()
+            pv[i] += sgn * h
+            s = prob.solve(sol["x"], p=pv, bounds={v: (sol["lbx"][k], sol["ubx"][k]) for k, v in
+                                                   enumerate(opts.variables)}, scale=scale)
+            xs.append(s["x"] if s["success"] else None)
+        if xs[0] is not None and xs[1] is not None:
+            for k, v in enumerate(opts.variables):
+                d[f"d{v}_dp"] = float((xs[0][k] - xs[1][k]) / (2 * h))
+        out[name] = d
+    # limits of the constraints (the multipliers, per unit of the limit)
+    nl = prob.n_lim
+    lam_lim = -sol["lam_p"][len(names):len(names) + nl] * scale
+    k = 0
+    for c in prob.cs:
+        for side in (("max",) if c.max is not None else ()) + (("min",) if c.min is not None
+                                                               else ()):
+            if abs(lam_lim[k]) > 1e-12:
+                lim = c.max if side == "max" else c.min
+                out[f"limit.{c.name}.{side}"] = {"value": float(lim),
+                                                 "dobj_dp": float(lam_lim[k]),
+                                                 "elasticity": float(lam_lim[k] * lim / obj)}
+            k += 1
+    return out
+
+
+def _grid_check(params: Parameters, g: Grid, cs: Sequence[Constraint], opts: NLPOptions,
+                design: Mapping[str, float], obj: float, progress: bool
+                ) -> tuple[dict[str, Any], SweepResult]:
+    """Sweep the D1 × D2 box on a fine grid (other variables at the optimum) and compare."""
+    n = opts.check_grid_n
+    (lo1, hi1), (lo2, hi2) = opts.bounds["D1"], opts.bounds["D2"]
+    fine = Grid(np.linspace(lo1, hi1, n) if hi1 > lo1 else np.array([lo1]),
+                np.linspace(lo2, hi2, n) if hi2 > lo2 else np.array([lo2]),
+                g.altitude_m, g.check_altitudes_m)
+    sw = sweep(params, fine, cs, progress=progress)
+    feas = sw.feasible
+    if opts.aggregate == "design":
+        val = sw.data[opts.objective]
+    else:
+        vals = [evaluate(params, *np.meshgrid(fine.D1, fine.D2, indexing="ij"), z)[opts.objective]
+                for z in fine.altitudes]
+        val = np.max(vals, axis=0) if opts.aggregate == "max" else np.mean(vals, axis=0)
+    n_feas = int(feas.sum())
+    rel_tol = 1e-7
+    if n_feas:
+        v = np.where(feas, val, np.inf)
+        i, j = np.unravel_index(np.argmin(v), v.shape)
+        best = float(v[i, j])
+        agrees = best >= obj * (1 - rel_tol)
+        gap = (best - obj) / abs(obj)
+        msg = (f"best of {n_feas} feasible points on a {fine.shape[0]}×{fine.shape[1]} grid: "
+               f"{best:.6g} vs NLP {obj:.6g} ({100 * gap:+.4f} %): "
+               + ("the NLP optimum is not beaten" if agrees else
+                  "A GRID POINT BEATS THE NLP: the NLP found a local optimum"))
+        d = {"grid_shape": list(fine.shape), "n_feasible": n_feas, "best_objective": best,
+             "best_D1_m": float(fine.D1[i]), "best_D2_m": float(fine.D2[j]),
+             "relative_gap": gap, "agrees": bool(agrees), "message": msg}
+    else:
+        d = {"grid_shape": list(fine.shape), "n_feasible": 0, "agrees": True,
+             "message": f"no feasible point on the {fine.shape[0]}×{fine.shape[1]} grid (the "
+                        f"feasible set is thinner than the grid spacing)"}
+    if not d["agrees"]:
+        warnings.warn("jetocp size: " + d["message"], RuntimeWarning, stacklevel=3)
+    return d, sw
+
+
+def _infeasible_or_fail(params: Parameters, cs: Sequence[Constraint], g: Grid,
+                        opts: NLPOptions, sol: dict[str, Any], x0: Sequence[float], t0: float,
+                        progress: bool) -> SizingResult:
+    """IPOPT did not converge: decide between 'no feasible design' (min-max violation > 0) and a
+    solver failure (raise)."""
+    mm = _NLP(params, cs, g, opts, mode="minmax")
+    x0m = list(x0) + [1.0]
+    s = mm.solve(x0m)
+    if not s["success"]:
+        raise SolverError(f"IPOPT did not converge (status {sol['status']}); the feasibility "
+                          f"check also failed ({s['status']}): no result", sol)
+    t = float(s["x"][-1])
+    if t <= 1e-7:
+        raise SolverError(f"IPOPT did not converge (status {sol['status']}, {sol['iter']} "
+                          f"iterations) although feasible designs exist: no result", sol)
+    x = s["x"][:-1]
+    pr = _params_at(params, opts, x)
+    margins = _margins_at(pr, cs, x[0], x[1], g.check_altitudes_m)
+    conflicting = sorted({name for (name, side, z, k), gi, lam in
+                          zip(mm.g_info, s["g"], s["lam_g"])
+                          if gi > -1e-6 * max(t, 1) and lam > 1e-9})
+    info: dict[str, Any] = {
+        "max_violation": t,
+        "least_violating": {v: float(x[i]) for i, v in enumerate(opts.variables)},
+        "conflicting": conflicting,
+        "violated": {k: v for k, v in margins.items() if v > 1e-9},
+        "bounds_at_limit": [f"{v}_{'lower' if abs(x[i] - lo) < 1e-7 else 'upper'}"
+                            for i, v in enumerate(opts.variables)
+                            for lo, hi in [opts.bounds[v]]
+                            if abs(x[i] - lo) < 1e-7 or abs(x[i] - hi) < 1e-7],
+    }
+    info["relax_limits"] = _limit_alone(params, cs, g, opts, x0)
+    info["wide_box"] = _wide_box(params, cs, g, opts, x0)
+    wide = replace(opts, bounds={**opts.bounds, **opts.wide_box})
+    info["wide_box"]["relax_limits"] = _limit_alone(params, cs, g, wide, x0)
+    q = evaluate(pr, x[0], x[1], g.altitude_m)
+    return SizingResult(
+        status="infeasible", ipopt_status=sol["status"],
+        design={v: float(x[i]) for i, v in enumerate(opts.variables)},
+        objective=opts.objective, objective_value=float(q[opts.objective]), quantities=q,
+        margins=margins, active_constraints=[], sensitivities={},
+        grid_check={"agrees": True, "message": "not run: no feasible design"}, params=pr,
+        grid=g, constraints=list(cs), options=opts, infeasibility=info,
+        iterations=sol["iter"], seconds=time.perf_counter() - t0)
+
+
+def _relax(params: Parameters, cs: Sequence[Constraint], g: Grid, opts: NLPOptions,
+           x0: Sequence[float], soft: Sequence[str]) -> dict[str, Any]:
+    """Relax only the ``soft`` constraints, all by the same relative amount t, the others kept:
+    the smallest t (min-max, exact) and the limits it means: a 'max' limit L becomes L (1 + t),
+    a 'min' limit L (1 - t)."""
+    mm = _NLP(params, cs, g, opts, mode="minmax", soft=soft)
+    s = mm.solve(list(x0) + [1.0], t_min=-0.999)
+    if not s["success"]:
+        return {"admits": False, "status": s["status"],
+                "message": "the other constraints cannot all be met: relaxing "
+                           f"{' + '.join(soft)} does not admit a design"}
+    t = float(s["x"][-1])
+    d: dict[str, Any] = {"admits": True, "relative_relaxation": t,
+                         "design": {v: float(s["x"][i]) for i, v in enumerate(opts.variables)},
+                         "needed": {}}
+    msgs = []
+    for c in cs:
+        if c.name not in soft:
+            continue
+        if c.max is not None:
+            d["needed"][f"{c.name}.max"] = c.max * (1 + t)
+            msgs.append(f"{c.quantity} <= {c.max * (1 + t):.6g} (now {c.max:g})")
+        if c.min is not None:
+            d["needed"][f"{c.name}.min"] = c.min * (1 - t)
+            msgs.append(f"{c.quantity} >= {c.min * (1 - t):.6g} (now {c.min:g})")
+    x = s["x"]
+    d["message"] = (" and ".join(msgs) + f" would admit D1 = {x[0] * 1e3:.1f} mm, "
+                    f"D2 = {x[1] * 1e3:.1f} mm, the other limits kept")
+    return d
+
+
+def _limit_alone(params: Parameters, cs: Sequence[Constraint], g: Grid, opts: NLPOptions,
+                 x0: Sequence[float]) -> dict[str, Any]:
+    """Per constraint, the limit it would need alone; per pair, the common relaxation."""
+    import itertools
+    out: dict[str, Any] = {"single": {}, "pairs": {}}
+    for c in cs:
+        out["single"][c.name] = _relax(params, cs, g, opts, x0, [c.name])
+    for a, b in itertools.combinations([c.name for c in cs], 2):
+        out["pairs"][f"{a}+{b}"] = _relax(params, cs, g, opts, x0, [a, b])
+    return out
+
+
+def _wide_box(params: Parameters, cs: Sequence[Constraint], g: Grid, opts: NLPOptions,
+              x0: Sequence[float]) -> dict[str, Any]:
+    """Is there a design outside the box? Re-solve with the D1/D2 bounds widened."""
+    wide = {k: v for k, v in opts.wide_box.items()}
+    o2 = replace(opts, bounds={**opts.bounds, **wide})
+    mm = _NLP(params, cs, g, o2, mode="minmax")
+    s = mm.solve(list(x0) + [1.0])
+    x = s["x"][:-1]
+    d = {"D1_bounds_m": list(wide["D1"]), "D2_bounds_m": list(wide["D2"]),
+         "status": s["status"]}
+    if not s["success"]:
+        d["admits"] = None
+        return d
+    if s["x"][-1] > 1e-7:
+        d.update(admits=False, max_violation=float(s["x"][-1]),
+                 least_violating={v: float(x[i]) for i, v in enumerate(opts.variables)},
+                 message="no design in the wide box either: limits must change")
+        return d
+    prob = _NLP(params, cs, g, o2)
+    scale = max(abs(float(prob.raw_obj(x, _p_vector(params, opts, x)))), 1e-12)
+    s2 = prob.solve(x, scale=scale)
+    if s2["success"]:
+        xs = s2["x"]
+        d.update(admits=True, optimum={v: float(xs[i]) for i, v in enumerate(opts.variables)},
+                 objective_value=float(s2["f"] * scale),
+                 message="a wider box admits a design: D1 = "
+                         f"{xs[0] * 1e3:.1f} mm, D2 = {xs[1] * 1e3:.1f} mm")
+    else:
+        d.update(admits=True, feasible_point={v: float(x[i]) for i, v in
+                                              enumerate(opts.variables)})
+    return d
