@@ -113,7 +113,7 @@ def test_set_edits_limits(capsys, tmp_path):
     (["constraints.jet_velocity.max=-15"], ["jet_velocity", "wrong sign"]),
     (["grid.D1_max=0.05"], ["inverted"]),
     (["grid.D1_step=0"], ["D1_step", "> 0"]),
-    (["grid.D2_n=0"], ["D2_n", "[1, 100000]"]),
+    (["grid.D2_min=0.09"], ["D2_max", "inverted"]),
     (["grid.altitude_m=-1"], ["altitude_m"]),
     (["nlp.variables=[\"D1\",\"D3\"]"], ["D3", "unknown"]),
     (["nlp.D1_bounds_m=[0.2, 0.1]"], ["inverted"]),
@@ -138,3 +138,16 @@ def test_wrong_kind_is_bad_input(capsys, tmp_path):
     f.write_text('kind = "simulate"\npreset = "thesis"\n')
     rc, _, err = run(capsys, "sweep", f, "--out", tmp_path / "o")
     assert rc == 2 and "kind" in err
+
+
+@pytest.mark.parametrize("grid, words", [
+    ("D1 = []\n", ["D1 = []", "empty"]),
+    ("D1 = [0.1, 0.12]\nD2_min = 0.03\nD2_max = 0.05\nD2_n = 0\n", ["D2_n", "[1, 100000]"]),
+])
+def test_empty_grid_is_bad_input(capsys, tmp_path, grid, words):
+    f = tmp_path / "s.toml"
+    f.write_text('kind = "sweep"\npreset = "thesis"\n[grid]\n' + grid)
+    rc, _, err = run(capsys, "sweep", f, "--out", tmp_path / "o")
+    assert rc == 2
+    for w in words:
+        assert w in err, (w, err)
