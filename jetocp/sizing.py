@@ -560,15 +560,22 @@ class SweepResult:
             ok &= m <= self.tol
         return ok
 
+    def violated_mask(self) -> np.ndarray:
+        """Integer (n1, n2): bit k set if constraint k (order of ``constraints``) excludes it."""
+        mask = np.zeros(self.grid.shape, dtype=np.int64)
+        for k, m in enumerate(self.margins.values()):
+            mask |= (m > self.tol).astype(np.int64) << k
+        return mask
+
     def violated(self) -> np.ndarray:
         """Object array (n1, n2) of tuples: the names of the constraints excluding each point."""
         names = list(self.margins)
-        bad = np.stack([self.margins[n] > self.tol for n in names], axis=-1) if names else \
-            np.zeros(self.grid.shape + (0,), dtype=bool)
-        out = np.empty(self.grid.shape, dtype=object)
-        for idx in np.ndindex(self.grid.shape):
-            out[idx] = tuple(n for n, b in zip(names, bad[idx]) if b)
-        return out
+        mask = self.violated_mask()
+        codes, inv = np.unique(mask, return_inverse=True)
+        table = np.empty(codes.size, dtype=object)
+        for i, c in enumerate(codes):
+            table[i] = tuple(n for k, n in enumerate(names) if c >> k & 1)
+        return table[inv.reshape(-1)].reshape(self.grid.shape)
 
     def best(self, quantity: str = "pump_power_W") -> dict[str, Any] | None:
         """The feasible grid point with the smallest ``quantity`` (None if none is feasible)."""
@@ -592,28 +599,38 @@ class SweepResult:
         for k in _QNAMES:
             cols[k] = self.data[k].reshape(-1)
         cols["feasible"] = self.feasible.reshape(-1)
-        cols["violated"] = np.array([";".join(v) for v in self.violated().reshape(-1)],
-                                    dtype=object)
+        names = list(self.margins)
+        codes, inv = np.unique(self.violated_mask().reshape(-1), return_inverse=True)
+        table = np.array([";".join(n for k, n in enumerate(names) if c >> k & 1) for c in codes],
+                         dtype=object)
+        cols["violated"] = table[inv]
         return cols
 
-    def to_csv(self, path: str | Path) -> Path:
+    def to_csv(self, path: str | Path, progress: bool = False) -> Path:
         """grid.csv: D1_m, D2_m, one column per quantity (unit in the name), feasible, violated
-        (the names of the excluding constraints, ';'-separated)."""
+        (the names of the excluding constraints, ';'-separated). Floats are written exactly
+        (shortest round-trip repr)."""
+        from .output import Progress
         path = Path(path)
         cols = self.columns()
         names = list(cols)
         n = cols["D1_m"].size
         num = np.column_stack([cols[k] for k in names[:-2]])
+        bar = Progress(n, "writing grid.csv") if progress else None
         with open(path, "w", encoding="utf-8", newline="") as fh:
             fh.write(",".join(names) + "\n")
             step = 50_000
             for s in range(0, n, step):
+                if bar is not None:
+                    bar.update(min(step, n - s))
                 block = num[s:s + step]
                 feas = cols["feasible"][s:s + step]
                 viol = cols["violated"][s:s + step]
                 lines = [",".join(repr(float(x)) for x in row) + f",{bool(f)},{v}"
                          for row, f, v in zip(block, feas, viol)]
                 fh.write("\n".join(lines) + "\n")
+        if bar is not None:
+            bar.close()
         return path
 
     def summary(self) -> dict[str, Any]:
@@ -622,10 +639,8 @@ class SweepResult:
         n = feas.size
         n_feas = int(feas.sum())
         excluded = {name: int((m > self.tol).sum()) for name, m in self.margins.items()}
-        only = {}
-        viol = self.violated()
-        for name in self.margins:
-            only[name] = int(sum(1 for v in viol.reshape(-1) if v == (name,)))
+        mask = self.violated_mask()
+        only = {name: int((mask == (1 << k)).sum()) for k, name in enumerate(self.margins)}
         best = self.best()
         choice = evaluate(self.params, *THESIS_CHOICE, self.grid.altitude_m)
         choice_margins = _margins_at(self.params, self.constraints, *THESIS_CHOICE,
@@ -956,7 +971,7 @@ class SizingResult:
             "status": self.status, "ipopt_status": self.ipopt_status,
             "preset": self.params.name, "conventions": _conv_dict(self.params.model),
             "D1_m": d["D1"], "D2_m": d["D2"],
-            "n_nozzles": d.get("n_nozzles", self.params.jetpack.n_nozzles),
+            "n_nozzles": int(round(d.get("n_nozzles", self.params.jetpack.n_nozzles))),
             "L_m": d.get("L", self.params.hydraulics.L),
             "pump_power_W": q["pump_power_W"],
             "objective": self.objective, "objective_value": self.objective_value,
@@ -981,8 +996,11 @@ class SizingResult:
         d, q = self.design, self.quantities
         if self.status == "optimal":
             act = ", ".join(a["name"] for a in self.active_constraints) or "none"
-            return (f"optimum: D1 = {d['D1'] * 1e3:.2f} mm, D2 = {d['D2'] * 1e3:.2f} mm, pump "
-                    f"power {q['pump_power_W'] / 1e3:.3f} kW at {self.grid.altitude_m:g} m; "
+            extra = "".join(f", n_nozzles = {int(round(d['n_nozzles']))}" if v == "n_nozzles"
+                            else f", L = {d[v]:.3f} m" for v in self.options.variables[2:])
+            return (f"optimum: D1 = {d['D1'] * 1e3:.2f} mm, D2 = {d['D2'] * 1e3:.2f} mm"
+                    f"{extra}, pump power {q['pump_power_W'] / 1e3:.3f} kW at "
+                    f"{self.grid.altitude_m:g} m; "
                     f"active: {act}")
         inf = self.infeasibility or {}
         return (f"NO design meets the constraints: least-violating design D1 = "
@@ -1245,7 +1263,8 @@ def _active(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: float
                         "meaning": f"d({opts.objective})/d(relative margin); tightening the "
                                    f"limit by 1 % raises it by ~{0.01 * lam * scale:.4g}"})
     for i, v in enumerate(opts.variables):
-        lam = float(sol["lam_x"][i]) * scale
+        # CasADi: grad f + lam_x = 0 on an active bound, so d(obj*)/d(bound) = -lam_x
+        lam = -float(sol["lam_x"][i]) * scale
         lo, hi = opts.bounds[v]
         x = float(sol["x"][i])
         if abs(lam) > 1e-9 and (abs(x - lo) < 1e-7 * max(1, lo) or abs(x - hi) < 1e-7 * max(1, hi)):
@@ -1292,7 +1311,7 @@ def _sensitivities(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: flo
     for c in prob.cs:
         for side in (("max",) if c.max is not None else ()) + (("min",) if c.min is not None
                                                                else ()):
-            if abs(lam_lim[k]) > 1e-12:
+            if abs(lam_lim[k]) * (c.max if side == "max" else c.min) > 1e-9 * max(abs(obj), 1):
                 lim = c.max if side == "max" else c.min
                 out[f"limit.{c.name}.{side}"] = {"value": float(lim),
                                                  "dobj_dp": float(lam_lim[k]),

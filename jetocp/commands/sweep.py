@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     optimum, label = _optimum(sc.params, cfg, summary)
     out = Path(args.out) if args.out else Path("results") / sc.name
     with atomic_dir(out) as tmp:
-        res.to_csv(tmp / "grid.csv")
+        res.to_csv(tmp / "grid.csv", progress=True)
         write_json(tmp / "summary.json", summary)
         if not args.no_figures and cfg["figures"]:
             (tmp / "figures").mkdir()
@@ -164,11 +164,13 @@ def print_summary(s: dict[str, Any], out: Path) -> None:
           f"{s['seconds']:.3f} s")
     print(f"  {s['message']}")
     c = s["thesis_choice"]
+    verdict = "meets every constraint" if not c["violated"] else \
+        "violates " + ", ".join(c["violated"])
     print(f"  dissertation's (100, 50) mm: vj {c['jet_velocity_m_s']:.3f} m/s, vh "
           f"{c['hose_velocity_m_s']:.3f} m/s, Re {c['reynolds']:.0f}, net weight "
           f"{c['weight_N']:.1f} N, ratio {c['weight_ratio']:.3f}, p_abs "
           f"{c['pump_pressure_abs_Pa'] / 1e5:.3f} bar, pump {c['pump_power_W'] / 1e3:.3f} kW"
-          f" -> {'meets every constraint' if not c['violated'] else 'violates ' + ', '.join(c['violated'])}")
+          f" -> {verdict}")
     if "nlp" in s:
         print(f"  NLP over the box: {s['nlp']['message']}")
     print(f"  wrote {out}/grid.csv, summary.json, figures/")
