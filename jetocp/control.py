@@ -314,10 +314,13 @@ def pid(spec: Mapping[str, Any], where: str, t: Any, blocks: Blocks, names: Mapp
     rate = I * e
     if aw == "clamping":
         # Simulink: stop integrating while the output is saturated and the integrator input
-        # would drive it further into saturation.
-        stop = ca.logic_or(ca.logic_and(u_plant > hi, rate > 0),
-                           ca.logic_and(u_plant < lo, rate < 0))
-        rate = ca.if_else(stop, 0, rate)
+        # would drive it further into saturation. The switch is made continuous over a band of
+        # 0.1 % of the output range beyond the limit (full rate at the limit, zero past the
+        # band): a hard switch is a sliding mode on which a variable-step BDF stalls.
+        band = 1e-3 * (hi - lo)
+        w_hi = ca.fmin(ca.fmax(1 - (u_plant - hi) / band, 0), 1)
+        w_lo = ca.fmin(ca.fmax(1 - (lo - u_plant) / band, 0), 1)
+        rate = ca.if_else(rate > 0, w_hi * rate, w_lo * rate)
     elif aw == "back_calculation":
         Kb = g("Kb", 1.0, lo=0, unit="1/s")
         rate = rate + Kb * (u_sat - u_plant) / scale

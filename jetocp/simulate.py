@@ -684,16 +684,18 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
     t0 = time.perf_counter()
     k = 0
     while k < n:
+        # Segments of at most 200 samples (20 while a body rests): what follows an event in a
+        # segment is discarded, so this bounds the non-physical continuation to integrate.
+        last = min(n, k + (20 if rest.any() else 200))
         try:
-            X[:, k + 1:] = integ.run(X[:, k], pq, rest, t[n] - t[k], n - k, stats)
-            last = n
+            X[:, k + 1:last + 1] = integ.run(X[:, k], pq, rest, t[last] - t[k], last - k, stats)
         except _IntegratorFailure as exc:
             if opts.method != "cvodes":
                 raise _locate_failure(integ, X, t, k, n, pq, rest, str(exc)) from None
             # CVODES stopped: redo interval by interval (RK4 only where CVODES cannot pass)
             # up to the first trouble spot or event, then resume in one call.
             j, fb0 = k, stats.get("rk4_fallback_intervals", 0)
-            while j < n:
+            while j < last:
                 X[:, j + 1] = integ.run_safe(X[:, j], pq, rest, t[j + 1] - t[j], stats)
                 j += 1
                 if (not np.all(np.isfinite(X[:, j]))
