@@ -35,7 +35,8 @@ __all__ = [
     "Transcription", "OCPSpec", "CodesignSpec", "TrajectoryProblem", "OCPResult",
     "optimise_trajectory", "resimulate", "check_feasible", "codesign_grid", "METHODS",
     "INTEGRATORS", "SCHEMES", "OBJECTIVES", "MODELS", "compare_with_simulation",
-    "settling_time", "sizing_at_hover", "sizing_ok",
+    "settling_time", "sizing_at_hover", "sizing_ok", "optimise", "load_ocp_scenario",
+    "OCP_TABLES",
 ]
 
 METHODS = ("multiple_shooting", "collocation")
@@ -134,8 +135,12 @@ class Transcription(_Spec):
     degree: int = _opt(3, "-", "collocation polynomial degree", lo=1, hi=9, integer=True)
     integrator: str = _opt("rk4", "-", "multiple-shooting step: 'rk4' (fixed steps, inlined) or "
                            "'cvodes' (adaptive BDF, MX)", choices=INTEGRATORS)
-    substeps: int = _opt(2, "-", "RK4 steps per interval (multiple shooting)", lo=1, hi=100,
+    substeps: int = _opt(1, "-", "RK4 steps per interval (multiple shooting)", lo=1, hi=100,
                          integer=True)
+    expand: str = _opt("sx", "-", "'sx': expand the NLP into one SX graph (build once, fastest "
+                       "iterations and re-solves); 'mx': keep calls of the mapped SX interval "
+                       "Functions (several times faster to build, slower per iteration)",
+                       choices=("sx", "mx"))
     tol: float = _opt(1e-8, "-", "IPOPT convergence tolerance", lo=1e-14, hi=1e-2)
     max_iter: int = _opt(3000, "-", "IPOPT iteration limit", lo=1, hi=100000, integer=True)
 
@@ -444,6 +449,7 @@ class OCPResult:
     spec: OCPSpec | None = None
     params: Parameters | None = None
     verification: dict[str, Any] = field(default_factory=dict)
+    extras: dict[str, Any] = field(default_factory=dict)
     w: np.ndarray | None = None
     lam_x: np.ndarray | None = None
     lam_g: np.ndarray | None = None
@@ -479,7 +485,23 @@ class OCPResult:
             d["preset"] = self.params.name
         d["verification"] = {k: v for k, v in self.verification.items()
                              if not isinstance(v, (np.ndarray, dict)) or k == "mesh"}
+        d.update({k: v for k, v in self.extras.items() if not k.startswith("_")})
         return d
+
+    def write(self, out_dir: str, figures: bool = True) -> None:
+        """result.json, trajectory.csv and figures (trajectory.png, comparison.png with a
+        closed-loop run) into ``out_dir``, atomically."""
+        from pathlib import Path
+        from .output import atomic_dir, write_csv, write_json
+        with atomic_dir(out_dir) as tmp:
+            write_json(tmp / "result.json", self.summary())
+            write_csv(tmp / "trajectory.csv", self.columns())
+            if figures:
+                self.plot(str(Path(tmp) / "trajectory.png"))
+                sim = self.extras.get("_sim")
+                if sim is not None:
+                    self.plot(str(Path(tmp) / "comparison.png"),
+                              others=[(f"PID ({sim.name})", sim)])
 
     def columns(self) -> dict[str, np.ndarray]:
         """Columns of trajectory.csv (node values; controls repeated at the last node)."""
@@ -592,7 +614,9 @@ class TrajectoryProblem:
     def _build(self) -> None:
         tr, spec, mdl = self.tr, self.spec, self.model
         cvodes = tr.method == "multiple_shooting" and tr.integrator == "cvodes"
-        S = ca.MX if cvodes else ca.SX
+        # SX: the whole NLP is one expanded graph (slower to build, fastest to iterate and
+        # re-solve); MX: calls of the mapped SX interval Functions (fast build, slower iterations)
+        S = ca.MX if (cvodes or tr.expand == "mx") else ca.SX
         nx, nu, N = len(mdl.state_names), len(mdl.control_names), tr.N
         xs, us, Ts = self._scales()
         self._xs, self._us, self._Ts = xs, us, Ts
@@ -1203,3 +1227,125 @@ def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02) -> dic
             if r2.success:
                 out["saving_same_time_pct"] = 100 * (E_pid - r2.energy_J) / E_pid
     return out
+
+
+# --- scenarios ----------------------------------------------------------------------------------
+VERIFY_KEYS = ["resim_tol", "mesh_check"]
+COMPARE_KEYS = ["simulation", "settling_band"]
+OCP_TABLES: dict[str, list[str]] = {
+    "ocp": OCPSpec.keys(), "transcription": Transcription.keys(),
+    "codesign": CodesignSpec.keys(), "verification": VERIFY_KEYS, "compare": COMPARE_KEYS}
+
+
+def split_overrides(overrides: Sequence[str] | None) -> tuple[list[str], dict[str, dict[str, Any]]]:
+    """``--set`` items: ``ocp.z_f_m=15``, ``transcription.N=50`` ... edit the scenario tables;
+    everything else is a parameter (``jetpack.m_dry=90``)."""
+    from .params import parse_value
+    params: list[str] = []
+    tables: dict[str, dict[str, Any]] = {}
+    for item in overrides or []:
+        if "=" not in item:
+            raise InputError(f"--set '{item}': expected KEY=VALUE, e.g. ocp.z_f_m=15 or "
+                             f"jetpack.m_dry=90")
+        k, v = (s.strip() for s in item.split("=", 1))
+        top = k.split(".")[0]
+        if top in OCP_TABLES:
+            if k.count(".") != 1:
+                raise InputError(f"--set {k}: expected {top}.<key>")
+            tables.setdefault(top, {})[k.split(".")[1]] = parse_value(v)
+        else:
+            params.append(f"{k.removeprefix('params.')}={v}")
+    return params, tables
+
+
+def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> dict[str, Any]:
+    """An ``kind = "optimise"`` scenario (path or dict) with ``--set`` overrides applied ->
+    dict(scenario, spec, transcription, codesign, resim_tol, mesh_check, compare)."""
+    from pathlib import Path
+    from .scenario import get_number, load_scenario, load_toml
+    if isinstance(source, Mapping):
+        import copy
+        doc, path = copy.deepcopy(dict(source)), None
+    else:
+        doc, path = load_toml(source), Path(source)
+    where = str(path) if path else "scenario"
+    pov, tov = split_overrides(overrides)
+    for t, kv in tov.items():
+        tab = doc.setdefault(t, {})
+        if not isinstance(tab, dict):
+            raise InputError(f"{where}.{t}: expected a table")
+        tab.update(kv)
+    sc = load_scenario(doc, pov, expect="optimise", tables=OCP_TABLES)
+    sc.path = path
+    spec = OCPSpec.from_table(sc.tables.get("ocp", {}), where)
+    tr = Transcription.from_table(sc.tables.get("transcription", {}), where)
+    cd = CodesignSpec.from_table(sc.tables["codesign"], where) if "codesign" in sc.tables \
+        else None
+    ver = dict(sc.tables.get("verification", {}))
+    resim_tol = get_number(ver, "resim_tol", f"{where} [verification]", 1e-3, lo=0,
+                           lo_open=True)
+    mesh_check = ver.get("mesh_check", True)
+    if not isinstance(mesh_check, bool):
+        raise InputError(f"{where} [verification] mesh_check = {mesh_check!r}: expected true or "
+                         f"false")
+    cmp_ = dict(sc.tables.get("compare", {}))
+    if "simulation" in cmp_:
+        if not isinstance(cmp_["simulation"], str):
+            raise InputError(f"{where} [compare] simulation: expected a scenario file name")
+        cmp_["path"] = _resolve_scenario(cmp_["simulation"], path)
+    cmp_["settling_band"] = get_number(cmp_, "settling_band", f"{where} [compare]", 0.02,
+                                       lo=0, hi=1, lo_open=True)
+    if spec.guess == "simulation" and "path" not in cmp_:
+        raise InputError(f"{where} [ocp] guess = 'simulation' needs [compare] simulation = "
+                         f"'<scenario>.toml'")
+    return dict(scenario=sc, spec=spec, transcription=tr, codesign=cd, resim_tol=resim_tol,
+                mesh_check=mesh_check, compare=cmp_, param_overrides=pov)
+
+
+def _resolve_scenario(name: str, base: Any) -> Any:
+    from pathlib import Path
+    from .scenario import scenario_dirs
+    cands = ([base.parent / name] if base is not None else []) + [Path(name)] + \
+        [d / name for d in scenario_dirs()]
+    for cand in cands:
+        if cand.is_file():
+            return cand
+    raise InputError(f"[compare] simulation = '{name}': scenario not found (looked next to "
+                     f"the scenario and in scenarios/)")
+
+
+def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult:
+    """Run an optimise scenario end to end, as ``jetocp optimise`` does: solve, re-simulate,
+    mesh check, co-design grid and closed-loop comparison (in ``result.extras``).
+
+    Raises :class:`SolverError` (result attached) if IPOPT fails or the re-simulated final
+    state misses the target by more than ``[verification] resim_tol``."""
+    cfg = load_ocp_scenario(scenario, overrides)
+    sc, spec, tr, cd = cfg["scenario"], cfg["spec"], cfg["transcription"], cfg["codesign"]
+    sim = None
+    if "path" in cfg["compare"]:
+        from .simulate import simulate
+        sim = simulate(str(cfg["compare"]["path"]), cfg["param_overrides"])
+    res = optimise_trajectory(sc.params, spec, tr, cd,
+                              guess_sim=sim if spec.guess == "simulation" else None,
+                              mesh_check=cfg["mesh_check"])
+    err = res.resim_final_error
+    if err is None or not math.isfinite(err) or err > cfg["resim_tol"]:
+        raise SolverError(f"verification failed: the re-simulated final state misses the target "
+                          f"by {err:.3g} > resim_tol = {cfg['resim_tol']:g} (IPOPT: "
+                          f"{res.status}); refine the mesh (transcription.N)", res)
+    res.extras.update(scenario=sc.name, description=sc.description)
+    if cd is not None and cd.grid_D1 > 0 and cd.grid_D2 > 0:
+        grid = codesign_grid(sc.params, spec, tr, cd)
+        g: dict[str, Any] = {"rows": grid["rows"], "best": grid["best"]}
+        if grid["best"] is not None:
+            g.update(codesign_objective=res.objective,
+                     grid_best_objective=grid["best"]["objective"],
+                     codesign_gain_vs_grid_pct=100 * (grid["best"]["objective"] - res.objective)
+                     / grid["best"]["objective"])
+        res.extras["codesign_grid"] = g
+    if sim is not None:
+        res.extras["comparison"] = compare_with_simulation(
+            res, sim, band=cfg["compare"]["settling_band"])
+        res.extras["_sim"] = sim
+    return res

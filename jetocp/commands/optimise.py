@@ -9,19 +9,11 @@ and writes no result.
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from ..cli import add_set_option
-from ..errors import InputError, SolverError
-from ..ocp import CodesignSpec, OCPSpec, Transcription, optimise_trajectory
-
-# [verification] keys
-VERIFY_KEYS = ["resim_tol", "mesh_check"]
-COMPARE_KEYS = ["simulation", "settling_band"]
-TABLES = {"ocp": OCPSpec.keys(), "transcription": Transcription.keys(),
-          "codesign": CodesignSpec.keys(), "verification": VERIFY_KEYS, "compare": COMPARE_KEYS}
+from ..ocp import load_ocp_scenario, optimise
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -29,8 +21,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Solve an optimal-control scenario (kind = 'optimise') by "
                        "direct collocation or multiple shooting with IPOPT (exact Hessians), "
                        "re-simulate the optimal control with an independent integrator, compare "
-                       "two meshes and (with [compare]) the closed-loop run. Exit 3 if IPOPT does "
-                       "not converge or the verification fails.")
+                       "two meshes and (with [compare]) the closed-loop run. --set reaches every "
+                       "scenario field (ocp.z_f_m=15, transcription.N=200) and parameter "
+                       "(jetpack.m_dry=90). Exit 3 if IPOPT does not converge or the "
+                       "verification fails.")
     p.add_argument("scenario", help="scenario TOML (kind = 'optimise')")
     p.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -38,137 +32,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def split_overrides(overrides: list[str]) -> tuple[list[str], dict[str, dict[str, Any]]]:
-    """``--set`` items: ``ocp.z_f_m=15``, ``transcription.N=50`` ... edit the scenario tables;
-    everything else is a parameter (``jetpack.m_dry=90``)."""
-    from ..params import parse_value
-    params: list[str] = []
-    tables: dict[str, dict[str, Any]] = {}
-    for item in overrides or []:
-        if "=" not in item:
-            raise InputError(f"--set '{item}': expected KEY=VALUE, e.g. ocp.z_f_m=15 or "
-                             f"jetpack.m_dry=90")
-        k, v = (s.strip() for s in item.split("=", 1))
-        top = k.split(".")[0]
-        if top in TABLES:
-            if k.count(".") != 1:
-                raise InputError(f"--set {k}: expected {top}.<key>")
-            tables.setdefault(top, {})[k.split(".")[1]] = parse_value(v)
-        else:
-            params.append(f"{k.removeprefix('params.')}={v}")
-    return params, tables
-
-
 def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
-    """Scenario -> dict(scenario, spec, transcription, codesign, verification, compare)."""
-    from ..scenario import load_scenario, load_toml
-    doc = load_toml(path)
-    pov, tov = split_overrides(overrides or [])
-    for t, kv in tov.items():
-        tab = doc.setdefault(t, {})
-        if not isinstance(tab, dict):
-            raise InputError(f"{path}.{t}: expected a table")
-        tab.update(kv)
-    sc = load_scenario(doc, pov, expect="optimise", tables=TABLES)
-    sc.path = Path(path)
-    where = str(path)
-    spec = OCPSpec.from_table(sc.tables.get("ocp", {}), where)
-    tr = Transcription.from_table(sc.tables.get("transcription", {}), where)
-    cd = CodesignSpec.from_table(sc.tables["codesign"], where) if "codesign" in sc.tables \
-        else None
-    ver = dict(sc.tables.get("verification", {}))
-    from ..scenario import get_number
-    resim_tol = get_number(ver, "resim_tol", f"{where} [verification]", 1e-3, lo=0,
-                           lo_open=True)
-    mesh_check = ver.get("mesh_check", True)
-    if not isinstance(mesh_check, bool):
-        raise InputError(f"{where} [verification] mesh_check = {mesh_check!r}: expected true or "
-                         f"false")
-    cmp_ = dict(sc.tables.get("compare", {}))
-    if "simulation" in cmp_:
-        if not isinstance(cmp_["simulation"], str):
-            raise InputError(f"{where} [compare] simulation: expected a scenario file name")
-        cmp_["path"] = _resolve(cmp_["simulation"], Path(path))
-    cmp_["settling_band"] = get_number(cmp_, "settling_band", f"{where} [compare]", 0.02,
-                                       lo=0, hi=1, lo_open=True)
-    if spec.guess == "simulation" and "path" not in cmp_:
-        raise InputError(f"{where} [ocp] guess = 'simulation' needs [compare] simulation = "
-                         f"'<scenario>.toml'")
-    return dict(scenario=sc, spec=spec, transcription=tr, codesign=cd, resim_tol=resim_tol,
-                mesh_check=mesh_check, compare=cmp_)
-
-
-def _resolve(name: str, base: Path) -> Path:
-    for cand in (base.parent / name, Path(name)):
-        if cand.is_file():
-            return cand
-    from ..scenario import scenario_dirs
-    for d in scenario_dirs():
-        if (d / name).is_file():
-            return d / name
-    raise InputError(f"[compare] simulation = '{name}': scenario not found (looked next to "
-                     f"{base} and in scenarios/)")
+    """The scenario's resolved specs (see :func:`jetocp.ocp.load_ocp_scenario`)."""
+    return load_ocp_scenario(path, overrides)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..output import atomic_dir, write_csv, write_json
-    cfg = load(args.scenario, args.overrides)
-    sc, spec, tr, cd = cfg["scenario"], cfg["spec"], cfg["transcription"], cfg["codesign"]
-    sim = None
-    if "path" in cfg["compare"]:
-        from ..simulate import simulate
-        sim = simulate(str(cfg["compare"]["path"]), _param_sets(args.overrides))
-    res = optimise_trajectory(sc.params, spec, tr, cd,
-                              guess_sim=sim if spec.guess == "simulation" else None,
-                              mesh_check=cfg["mesh_check"])
-    err = res.resim_final_error
-    if err is None or not math.isfinite(err) or err > cfg["resim_tol"]:
-        raise SolverError(f"verification failed: the re-simulated final state misses the target "
-                          f"by {err} > resim_tol = {cfg['resim_tol']:g} (IPOPT: {res.status}); "
-                          f"refine the mesh (transcription.N)", res)
-    summary = res.summary()
-    summary["scenario"] = sc.name
-    summary["description"] = sc.description
-    if cd is not None and (cd.grid_D1 > 0 and cd.grid_D2 > 0):
-        from ..ocp import codesign_grid
-        grid = codesign_grid(sc.params, spec, tr, cd)
-        summary["codesign_grid"] = _grid_summary(grid, res)
-    comparison = None
-    if sim is not None:
-        from ..ocp import compare_with_simulation
-        comparison = compare_with_simulation(res, sim, band=cfg["compare"]["settling_band"])
-        summary["comparison"] = comparison
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    with atomic_dir(out) as tmp:
-        write_json(tmp / "result.json", summary)
-        write_csv(tmp / "trajectory.csv", res.columns())
-        if not args.no_figures:
-            res.plot(str(tmp / "trajectory.png"))
-            if sim is not None:
-                res.plot(str(tmp / "comparison.png"), others=[(f"PID ({sim.name})", sim)])
-    _print(res, summary, comparison, out)
+    res = optimise(args.scenario, args.overrides)
+    out = Path(args.out) if args.out else Path("results") / Path(args.scenario).stem
+    res.write(str(out), figures=not args.no_figures)
+    _print(res, out)
     return 0
 
 
-def _param_sets(overrides: list[str] | None) -> list[str]:
-    """Only the parameter overrides apply to the comparison simulation (same plant)."""
-    return split_overrides(overrides or [])[0]
-
-
-def _grid_summary(grid: Mapping[str, Any], res: Any) -> dict[str, Any]:
-    best = grid["best"]
-    out: dict[str, Any] = {"rows": grid["rows"], "best": best}
-    if best is not None:
-        out["codesign_energy_J"] = res.energy_J
-        out["codesign_objective"] = res.objective
-        out["grid_best_objective"] = best["objective"]
-        out["codesign_gain_vs_grid_pct"] = 100 * (best["objective"] - res.objective) / \
-            best["objective"]
-    return out
-
-
-def _print(res: Any, summary: Mapping[str, Any], comparison: Mapping[str, Any] | None,
-           out: Path) -> None:
+def _print(res: Any, out: Path) -> None:
     print(f"jetocp optimise: {res.status} in {res.iterations} iterations "
           f"({res.build_time_s:.2f} s build, {res.solve_time_s:.2f} s solve)")
     print(f"  energy        {res.energy_J:12.1f} J")
@@ -185,17 +62,19 @@ def _print(res: Any, summary: Mapping[str, Any], comparison: Mapping[str, Any] |
         d = res.design
         print(f"  design: D1 = {d['D1_m']:.5f} m, D2 = {d['D2_m']:.5f} m, n = {d['n_nozzles']}; "
               f"active: {', '.join(d['active']) or 'none (interior optimum)'}")
-    if "codesign_grid" in summary and summary["codesign_grid"].get("best"):
-        g = summary["codesign_grid"]
+    g = res.extras.get("codesign_grid")
+    if g and g.get("best"):
         b = g["best"]
         print(f"  grid best: D1 = {b['D1_m']:.4f} m, D2 = {b['D2_m']:.4f} m, n = {b['n_nozzles']}"
               f" -> {b['objective']:.1f} (co-design {g['codesign_gain_vs_grid_pct']:.2f} % "
               f"better)")
-    if comparison:
-        c = comparison
-        print(f"  vs PID ({c['pid']['scenario']}): energy {c['pid']['energy_J']:.0f} J over "
-              f"{c['pid']['time_s']:.2f} s -> optimal {c['optimal']['energy_J']:.0f} J "
-              f"({c['saving_pct']:.1f} % saved); same duration: "
-              f"{c['optimal_same_time']['energy_J']:.0f} J "
-              f"({c['saving_same_time_pct']:.1f} % saved)")
+    c = res.extras.get("comparison")
+    if c:
+        line = (f"  vs PID ({c['pid']['scenario']}): energy {c['pid']['energy_J']:.0f} J over "
+                f"{c['pid']['time_s']:.2f} s -> optimal {c['optimal']['energy_J']:.0f} J "
+                f"({c['saving_pct']:.1f} % saved)")
+        if "saving_same_time_pct" in c:
+            line += (f"; same duration: {c['optimal_same_time']['energy_J']:.0f} J "
+                     f"({c['saving_same_time_pct']:.1f} % saved)")
+        print(line)
     print(f"  wrote {out}/")
