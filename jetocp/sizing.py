@@ -1043,11 +1043,15 @@ class _NLP:
                     g_list.append(q / lim[k] - 1 if side == "max" else 1 - q / lim[k])
                     self.g_info.append((c.name, side, z, k))
                     k += 1
+        # the nozzle is fed by the hose: D2 < D1 (Parameters' own rule), always hard
+        g_list.append(D2 / D1 - 1 + 1e-6)
+        self.g_info.append(("geometry_D2_below_D1", "max", None, -1))
         self.n_lim = lim.shape[0]
         if mode == "minmax":
             t = x[nv]
             f = t
-            g = ca.vertcat(*[gi - t if self.soft is None or info[0] in self.soft else gi
+            g = ca.vertcat(*[gi - t if info[3] >= 0 and (self.soft is None or info[0] in
+                                                         self.soft) else gi
                              for gi, info in zip(g_list, self.g_info)])
         else:
             if opts.aggregate == "max":
@@ -1060,7 +1064,6 @@ class _NLP:
             s = ca.SX.sym("s")   # objective scale (parameter)
             f = raw / s
             g = ca.vertcat(*g_list)
-        self.g_fun = ca.Function("g", [x, P, lim], [ca.vertcat(*g_list)])
         pp = ca.vertcat(P, lim) if mode == "minmax" else ca.vertcat(P, lim, s)
         ipopt = {"max_iter": opts.max_iter, "tol": opts.tol, "print_level": 0,
                  "sb": "yes", "acceptable_tol": 1e-7, "mu_strategy": "adaptive",
