@@ -1244,7 +1244,8 @@ def _integer_nozzles(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: f
         x0 = sol["x"].copy()
         x0[k] = n
         s = prob.solve(x0, bounds={"n_nozzles": (float(n), float(n))}, scale=scale)
-        if s["success"] and (best is None or s["f"] < best["f"]):
+        # ties (only n·D2² matters under the consistent convention) go to fewer nozzles
+        if s["success"] and (best is None or s["f"] < best["f"] - 1e-9 * abs(best["f"])):
             best = s
     if best is None:
         fail = dict(sol)
