@@ -126,6 +126,7 @@ class Constraint:
         return QUANTITIES[self.quantity][0]
 
     def label(self) -> str:
+        """Human-readable form, e.g. 'jet_velocity_m_s ≤ 15 m/s' (map labels)."""
         parts = []
         if self.min is not None:
             parts.append(f"≥ {self.min:g}")
@@ -144,6 +145,7 @@ class Constraint:
         return out
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON form: name, quantity, unit, max/min, ref."""
         d: dict[str, Any] = {"name": self.name, "quantity": self.quantity, "unit": self.unit}
         if self.max is not None:
             d["max"] = self.max
@@ -285,6 +287,7 @@ class Grid:
                                           if z != self.altitude_m)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON form: the diameters [m], shape and altitudes [m]."""
         return {"D1_m": self.D1, "D2_m": self.D2, "shape": list(self.shape),
                 "altitude_m": self.altitude_m, "check_altitudes_m": list(self.check_altitudes_m)}
 
@@ -587,6 +590,7 @@ class SweepResult:
         return self.point(i, j)
 
     def point(self, i: int, j: int) -> dict[str, Any]:
+        """Grid point (D1[i], D2[j]): diameters, every quantity, the violated constraints."""
         d = {"D1_m": float(self.D1[i]), "D2_m": float(self.D2[j])}
         d.update({k: float(v[i, j]) for k, v in self.data.items()})
         d["violated"] = [n for n, m in self.margins.items() if m[i, j] > self.tol]
@@ -965,6 +969,8 @@ class SizingResult:
         return self.status == "optimal"
 
     def summary(self) -> dict[str, Any]:
+        """Everything result.json holds (design, objective, active constraints, sensitivities,
+        grid check, infeasibility analysis)."""
         d = self.design
         q = self.quantities
         out: dict[str, Any] = {
@@ -993,6 +999,7 @@ class SizingResult:
         return out
 
     def message(self) -> str:
+        """One line: the optimum and its active constraints, or the least-violating design."""
         d, q = self.design, self.quantities
         if self.status == "optimal":
             act = ", ".join(a["name"] for a in self.active_constraints) or "none"
