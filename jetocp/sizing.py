@@ -806,7 +806,9 @@ def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
             if z in g.check_altitudes_m:
                 for c in cs:
                     for m in c.margins(q[:, _QINDEX[c.quantity]]):
-                        np.maximum(margins[c.name], m, out=margins[c.name])
+                        # a quantity the model cannot evaluate (NaN) excludes the point
+                        np.maximum(margins[c.name], np.where(np.isnan(m), np.inf, m),
+                                   out=margins[c.name])
     finally:
         if bar is not None:
             bar.close()
