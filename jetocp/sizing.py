@@ -473,13 +473,22 @@ def _mapped(conv: Conventions, chunk: int, compiled: bool) -> tuple[ca.Function,
         name = f"jetocp_sizing_{key}"
         so = cache / f"{name}.so"
         if not so.exists():
-            c_path = cache / f"{name}.c"
-            c_path.write_text(src.replace("sizing_map", name))
-            fd, tmp_so = tempfile.mkstemp(suffix=".so", dir=cache)
-            os.close(fd)
-            subprocess.run([cc, "-O3", "-ffp-contract=off", "-fPIC", "-shared", str(c_path),
-                            "-o", tmp_so, "-lm"], check=True, capture_output=True, timeout=120)
-            os.replace(tmp_so, so)
+            # private temporary files, then an atomic rename: concurrent sweeps never see a
+            # half-written library
+            fd_c, c_path = tempfile.mkstemp(suffix=".c", prefix=name, dir=cache)
+            fd_so, tmp_so = tempfile.mkstemp(suffix=".so", prefix=name, dir=cache)
+            os.close(fd_so)
+            try:
+                with os.fdopen(fd_c, "w") as fh:
+                    fh.write(src.replace("sizing_map", name))
+                subprocess.run([cc, "-O3", "-ffp-contract=off", "-fPIC", "-shared", c_path,
+                                "-o", tmp_so, "-lm"], check=True, capture_output=True,
+                               timeout=120)
+                os.replace(tmp_so, so)
+            finally:
+                for f in (c_path, tmp_so):
+                    if os.path.exists(f):
+                        os.remove(f)
         return ca.external(name, str(so)), "compiled-c"
     except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
         warnings.warn(f"jetocp sweep: compiling the sweep Function failed ({exc}); using "
