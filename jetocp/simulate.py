@@ -50,8 +50,8 @@ from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, models
 from .params import SECTIONS, Parameters, field_specs, numeric_names
 from .scenario import Scenario, check_keys, closest, load_scenario, load_toml
 
-__all__ = ["simulate", "SimResult", "System", "build_system", "load_sim_scenario",
-           "SIM_TABLES", "integrate"]
+__all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "System", "build_system",
+           "load_sim_scenario", "SIM_TABLES", "integrate", "Integrator"]
 
 SIM_KEYS = ["t_end", "dt", "integrator", "rtol", "atol", "rk4_steps", "max_num_steps",
             "allow_unreachable_reference"]
@@ -682,7 +682,19 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
                              "n_steps": 0, "n_rhs_evals": 0, "impacts": [], "liftoffs": [],
                              "segments": 0}
     t0 = time.perf_counter()
-    k = 0
+    rest = _advance(system, integ, X, R, t, 0, n, rest, pv, qv, stats)
+    stats["wall_time_s"] = time.perf_counter() - t0
+    stats["rest"] = R
+    return t, X, stats
+
+
+def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, t: np.ndarray,
+             k: int, k_end: int, rest: np.ndarray, pv: np.ndarray, qv: np.ndarray,
+             stats: dict[str, Any]) -> np.ndarray:
+    """Fill X[:, k+1 .. k_end] (and the modes R) from X[:, k]; returns the modes at k_end."""
+    pq = np.concatenate([pv, qv])
+    n = k_end
+    rest = rest.copy()
     while k < n:
         # Segments of at most 200 samples (20 while a body rests): what follows an event in a
         # segment is discarded, so this bounds the non-physical continuation to integrate.
@@ -690,7 +702,7 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
         try:
             X[:, k + 1:last + 1] = integ.run(X[:, k], pq, rest, t[last] - t[k], last - k, stats)
         except _IntegratorFailure as exc:
-            if opts.method != "cvodes":
+            if integ.opts.method != "cvodes":
                 raise _locate_failure(integ, X, t, k, n, pq, rest, str(exc)) from None
             # CVODES stopped: redo interval by interval (RK4 only where CVODES cannot pass)
             # up to the first trouble spot or event, then resume in one call.
@@ -722,9 +734,7 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
         k = j
         if len(stats["impacts"]) + len(stats["liftoffs"]) > 20000:
             raise SolverError("more than 20000 surface events: the run chatters on the surface")
-    stats["wall_time_s"] = time.perf_counter() - t0
-    stats["rest"] = R
-    return t, X, stats
+    return rest
 
 
 def _first_event(system: System, X: np.ndarray, t: np.ndarray, k: int, last: int,
@@ -996,3 +1006,166 @@ def plot_result(res: SimResult, out_dir: str | Path | None = None) -> list[Path]
         plt.close(fig)
         paths.append(path)
     return paths
+
+
+# --- batch ---------------------------------------------------------------------------------------
+BATCH_SIGNALS = ("z_m", "v_x_m_s", "v_xy_m_s", "mdot_kg_s", "alpha_deg", "thrust_to_weight",
+                 "pump_power_W", "auv_z_m", "auv_mdot_p_kg_s", "distance_m", "lag_xy_m")
+
+
+@dataclass
+class BatchResult:
+    """One scenario over many parameter sets: the sets, per-sample metrics, statistics."""
+
+    scenario: Scenario
+    keys: list[str]
+    values: np.ndarray                      # (N, len(keys))
+    metrics: dict[str, np.ndarray]          # column -> (N,) e.g. 'z_m.max', 'energy.pump_hydraulic_J'
+    stats: dict[str, Any]
+
+    def table(self) -> dict[str, Any]:
+        cols: dict[str, Any] = {"sample": np.arange(self.values.shape[0])}
+        for i, k in enumerate(self.keys):
+            cols[k] = self.values[:, i]
+        cols.update(self.metrics)
+        return cols
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"scenario": self.scenario.name, "samples": int(self.values.shape[0]),
+                               "varied": self.keys, "solver": self.stats, "metrics": {}}
+        for k, v in self.metrics.items():
+            v = np.asarray(v, float)
+            f = v[np.isfinite(v)]
+            out["metrics"][k] = ({} if f.size == 0 else {
+                "mean": float(f.mean()), "std": float(f.std()), "min": float(f.min()),
+                "p05": float(np.percentile(f, 5)), "p50": float(np.percentile(f, 50)),
+                "p95": float(np.percentile(f, 95)), "max": float(f.max()),
+                "n_finite": int(f.size)})
+        return out
+
+
+def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
+                   samples: Mapping[str, Sequence[float]], overrides: Sequence[str] | None = None,
+                   *, threads: int = 2, chunk: int = 250, progress: bool = True,
+                   signals: Sequence[str] = BATCH_SIGNALS) -> BatchResult:
+    """Simulate one scenario for many parameter sets in mapped CasADi calls.
+
+    ``samples`` maps a key to N values: a numeric parameter (``jetpack.m_dry``, ``jetpack.kappa``)
+    or any block parameter of the scenario (``jetpack.inputs.mdot.P``, ``jetpack.initial.z``;
+    see ``System.q_names``). The integrator Function is mapped over the samples with
+    ``Function.map(n, "thread", threads)``; a sample with a surface event in a segment is
+    finished serially with the exact event handling of :func:`integrate`."""
+    from .output import Progress
+    sc = load_sim_scenario(scenario, overrides)
+    system = build_system(sc)
+    t_end, dt, opts = _options(sc)
+    integ = Integrator(system, opts)
+    pnames = numeric_names()
+    keys = list(samples)
+    if not keys:
+        raise InputError("batch: no parameter to vary")
+    N = len(samples[keys[0]])
+    if N < 1 or any(len(samples[k]) != N for k in keys):
+        raise InputError("batch: every varied key needs the same number of values (>= 1)")
+    PV = np.tile(system.p_values, (N, 1))
+    QV = np.tile(system.q_values, (N, 1))
+    for k in keys:
+        vals = np.asarray(samples[k], float)
+        if not np.all(np.isfinite(vals)):
+            raise InputError(f"batch: non-finite values for '{k}'")
+        if k in pnames:
+            PV[:, pnames.index(k)] = vals
+        elif k in system.q_names:
+            QV[:, system.q_names.index(k)] = vals
+        else:
+            raise InputError(f"batch: unknown key '{k}'"
+                             f"{closest(k, pnames + system.q_names)} (a parameter "
+                             f"'section.field' or a block parameter of this scenario)")
+    if any(k in pnames for k in keys):   # validate each varied parameter set like --set would
+        vary = [k for k in keys if k in pnames]
+        for i in ({0, N - 1} | set(range(0, N, max(1, N // 20)))):
+            sc.params.override({k: float(PV[i, pnames.index(k)]) for k in vary})
+    n = int(round(t_end / dt))
+    t = np.linspace(0.0, t_end, n + 1)
+    nx = system.nx
+    X = np.empty((N, nx, n + 1))
+    R = np.zeros((N, 2, n + 1))
+    rests = np.zeros((N, 2))
+    x0_map = system.x0_fun.map(N)
+    X[:, :, 0] = np.array(x0_map(PV.T, QV.T)).T
+    for i in range(N):
+        rests[i] = initial_modes(system, X[i, :, 0], PV[i], QV[i])
+    R[:, :, 0] = rests
+    stats: dict[str, Any] = {"integrator": opts.method, "rtol": opts.rtol, "atol": opts.atol,
+                             "n_steps": 0, "n_rhs_evals": 0, "impacts": [], "liftoffs": [],
+                             "segments": 0, "threads": threads, "serial_segments": 0}
+    per_sample: list[dict[str, Any]] = [{"n_steps": 0, "n_rhs_evals": 0, "impacts": [],
+                                         "liftoffs": [], "segments": 0} for _ in range(N)]
+    seg = 200
+    windows = [(k, min(n, k + seg)) for k in range(0, n, seg)]
+    chunks = [(a, min(N, a + chunk)) for a in range(0, N, chunk)]
+    t0 = time.perf_counter()
+    maps: dict[tuple[int, int], ca.Function] = {}
+    with Progress(len(windows) * len(chunks), f"batch {sc.name} x{N}") as bar:
+        for k, last in windows:
+            F = integ.function(last - k)
+            for a, b in chunks:
+                m = b - a
+                key = (last - k, m)
+                if key not in maps:
+                    maps[key] = F.map(m, "thread", threads)
+                P = np.hstack([PV[a:b], QV[a:b], rests[a:b], np.full((m, 1), t[last] - t[k])])
+                try:
+                    # outputs of the mapped samples are concatenated: (nx, m * (last - k))
+                    Y = np.array(maps[key](x0=X[a:b, :, k].T, p=P.T)["xf"])
+                    Y = Y.reshape(nx, m, last - k)
+                    if opts.method == "cvodes":
+                        _add_stats(stats, maps[key].stats())
+                    ok = True
+                except RuntimeError:
+                    ok = False
+                for i in range(a, b):
+                    if ok:
+                        X[i, :, k + 1:last + 1] = Y[:, i - a, :]
+                    redo = (not ok) or (not np.all(np.isfinite(X[i, :, k + 1:last + 1]))) or \
+                        _first_event(system, X[i], t, k, last, rests[i], PV[i], QV[i]) is not None
+                    if redo:
+                        stats["serial_segments"] += 1
+                        try:
+                            rests[i] = _advance(system, integ, X[i], R[i], t, k, last, rests[i],
+                                                PV[i], QV[i], per_sample[i])
+                        except SolverError:
+                            X[i, :, k + 1:] = np.nan
+                            rests[i] = rests[i]
+                    else:
+                        R[i, :, k + 1:last + 1] = rests[i][:, None]
+                bar.update()
+    stats["wall_time_s"] = time.perf_counter() - t0
+    stats["n_steps"] = stats["n_rhs_evals"] = None      # not reported by mapped CVODES calls
+    stats["impacts"] = int(sum(len(s["impacts"]) for s in per_sample))
+    stats["liftoffs"] = int(sum(len(s["liftoffs"]) for s in per_sample))
+    # per-sample metrics of the key signals
+    sig_map = system.signals.map(n + 1)
+    names = system.signal_names
+    want = [s for s in signals if s in names]
+    cols: dict[str, list[float]] = {}
+    for i in range(N):
+        if not np.all(np.isfinite(X[i])):
+            for s in want:
+                for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
+                    cols.setdefault(f"{s}.{mk}", []).append(math.nan)
+            for e in system.energy_names:
+                cols.setdefault(f"energy.{e}", []).append(math.nan)
+            continue
+        Yi = np.array(sig_map(X[i], PV[i], QV[i], R[i]))
+        for s in want:
+            info = stepinfo(t, Yi[names.index(s)], reference=system.references.get(s))
+            for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
+                cols.setdefault(f"{s}.{mk}", []).append(info[mk])
+        for e, j in zip(system.energy_names, system.energy_index):
+            cols.setdefault(f"energy.{e}", []).append(float(X[i, j, -1]))
+    cols["impacts"] = [len(s["impacts"]) for s in per_sample]
+    vals = np.column_stack([PV[:, pnames.index(k)] if k in pnames
+                            else QV[:, system.q_names.index(k)] for k in keys])
+    return BatchResult(scenario=sc, keys=keys, values=vals,
+                       metrics={k: np.asarray(v, float) for k, v in cols.items()}, stats=stats)

@@ -1,0 +1,174 @@
+"""`jetocp batch SCENARIO.toml [--samples N] [--vary KEY=LOW:HIGH ...] [--table FILE.csv]`:
+one scenario over many parameter sets in mapped CasADi calls (both cores), with a progress bar.
+
+SCENARIO is a batch file (kind = "batch": base scenario, samples, seed, [vary.<key>] with
+dist = "uniform" (low, high) or "normal" (mean, std)) or a simulate scenario plus --vary or
+--table (CSV, one column per key: a parameter such as jetpack.m_dry or a block parameter such
+as jetpack.inputs.mdot.P). Writes DIR/batch.csv (one row per sample: varied values and
+metrics), DIR/summary.json (statistics per metric) and DIR/histograms.png.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..cli import add_set_option
+from ..errors import InputError
+from ..scenario import check_keys, load_toml
+
+BATCH_KEYS = ["kind", "description", "scenario", "samples", "seed", "set", "vary"]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("batch", help="one scenario over many parameter sets (Monte Carlo)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("scenario", help="batch file (kind = 'batch') or simulate scenario")
+    p.add_argument("--samples", type=int, default=None, help="number of samples (Monte Carlo)")
+    p.add_argument("--seed", type=int, default=None, help="random seed")
+    p.add_argument("--vary", action="append", default=[], metavar="KEY=LOW:HIGH",
+                   help="vary KEY uniformly in [LOW, HIGH]; repeatable")
+    p.add_argument("--table", default=None, help="CSV of parameter sets (header = keys)")
+    p.add_argument("--threads", type=int, default=2, help="threads of the mapped call")
+    p.add_argument("--out", default=None, help="output directory (default results/<name>)")
+    add_set_option(p)
+    p.set_defaults(func=run)
+
+
+def _draw(spec: Any, key: str, n: int, rng: np.random.Generator, where: str) -> np.ndarray:
+    if not isinstance(spec, dict):
+        raise InputError(f"{where}.vary.\"{key}\": expected a table with dist = 'uniform' or "
+                         f"'normal'")
+    dist = spec.get("dist", "uniform")
+    if dist == "uniform":
+        check_keys(spec, ["dist", "low", "high"], f"{where}.vary.\"{key}\"")
+        lo, hi = _f(spec, "low", key, where), _f(spec, "high", key, where)
+        if not lo < hi:
+            raise InputError(f"{where}.vary.\"{key}\": low must be < high")
+        return rng.uniform(lo, hi, n)
+    if dist == "normal":
+        check_keys(spec, ["dist", "mean", "std"], f"{where}.vary.\"{key}\"")
+        return rng.normal(_f(spec, "mean", key, where), _f(spec, "std", key, where), n)
+    raise InputError(f"{where}.vary.\"{key}\".dist = {dist!r}: expected 'uniform' or 'normal'")
+
+
+def _f(spec: dict, k: str, key: str, where: str) -> float:
+    v = spec.get(k)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"{where}.vary.\"{key}\".{k} = {v!r}: expected a finite number")
+    return float(v)
+
+
+def _read_table(path: str) -> dict[str, np.ndarray]:
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"--table '{path}': not found")
+    with open(p, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    if len(rows) < 2:
+        raise InputError(f"--table '{path}': needs a header row and at least one data row")
+    head = [h.strip() for h in rows[0]]
+    out: dict[str, list[float]] = {h: [] for h in head}
+    for i, row in enumerate(rows[1:], start=2):
+        if len(row) != len(head):
+            raise InputError(f"--table '{path}' line {i}: {len(row)} values, expected {len(head)}")
+        for h, v in zip(head, row):
+            try:
+                out[h].append(float(v))
+            except ValueError:
+                raise InputError(f"--table '{path}' line {i}, column '{h}': {v!r} is not a "
+                                 f"number") from None
+    return {h: np.asarray(v) for h, v in out.items()}
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..output import atomic_dir, write_csv, write_json
+    from ..simulate import simulate_batch
+    path = Path(args.scenario)
+    doc = load_toml(path)
+    where = str(path)
+    overrides = list(args.overrides)
+    if doc.get("kind") == "batch":
+        check_keys(doc, BATCH_KEYS, where)
+        base = doc.get("scenario")
+        if not isinstance(base, str):
+            raise InputError(f"{where}: missing required key 'scenario' (the simulate scenario)")
+        base_path = (path.parent / base) if not Path(base).is_absolute() else Path(base)
+        n = args.samples or doc.get("samples", 100)
+        seed = args.seed if args.seed is not None else doc.get("seed", 0)
+        extra = doc.get("set", [])
+        if not isinstance(extra, list) or not all(isinstance(s, str) for s in extra):
+            raise InputError(f"{where}.set: expected a list of 'KEY=VALUE' strings")
+        overrides = list(extra) + overrides
+        vary = doc.get("vary", {})
+    else:
+        base_path, n = path, args.samples or 100
+        seed = args.seed if args.seed is not None else 0
+        vary = {}
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1 or n > 10 ** 6:
+        raise InputError(f"samples = {n!r}: expected an integer in [1, 1e6]")
+    rng = np.random.default_rng(seed)
+    samples: dict[str, np.ndarray] = {}
+    for key, spec in vary.items():
+        samples[key] = _draw(spec, key, n, rng, where)
+    for item in args.vary:
+        if "=" not in item or ":" not in item.split("=", 1)[1]:
+            raise InputError(f"--vary '{item}': expected KEY=LOW:HIGH, e.g. jetpack.m_dry=60:110")
+        k, rngtxt = item.split("=", 1)
+        try:
+            lo, hi = (float(x) for x in rngtxt.split(":"))
+        except ValueError:
+            raise InputError(f"--vary '{item}': LOW and HIGH must be numbers") from None
+        samples[k.strip()] = _draw({"dist": "uniform", "low": lo, "high": hi}, k.strip(), n,
+                                   rng, "--vary")
+    if args.table:
+        samples.update(_read_table(args.table))
+    if not samples:
+        raise InputError("nothing to vary: give a batch file with [vary.<key>], --vary "
+                         "KEY=LOW:HIGH or --table FILE.csv")
+    res = simulate_batch(base_path, samples, overrides, threads=args.threads)
+    out = Path(args.out) if args.out else Path("results") / f"batch_{path.stem}"
+    with atomic_dir(out) as tmp:
+        write_csv(tmp / "batch.csv", res.table())
+        write_json(tmp / "summary.json", res.summary())
+        _histograms(res, tmp / "histograms.png")
+    N = res.values.shape[0]
+    st = res.stats
+    print(f"{res.scenario.name}: {N} samples, {st['wall_time_s']:.2f} s integration "
+          f"({st['threads']} threads, {st['serial_segments']} serial segment(s) with surface "
+          f"events)")
+    summ = res.summary()["metrics"]
+    for k in ("z_m.max", "z_m.settling_time", "mdot_kg_s.max", "energy.pump_hydraulic_J"):
+        if k in summ and summ[k]:
+            s = summ[k]
+            print(f"  {k:28s} mean {s['mean']:10.4g}  p05 {s['p05']:10.4g}  p95 {s['p95']:10.4g}")
+    print(f"wrote {out}/batch.csv, summary.json, histograms.png")
+    return 0
+
+
+def _histograms(res: Any, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    keys = [k for k in ("z_m.max", "z_m.settling_time", "mdot_kg_s.max",
+                        "energy.pump_hydraulic_J") if k in res.metrics]
+    if not keys:
+        return
+    fig, axes = plt.subplots(1, len(keys), figsize=(4 * len(keys), 3.2), squeeze=False)
+    units = {"z_m.max": "peak altitude [m]", "z_m.settling_time": "settling time [s]",
+             "mdot_kg_s.max": "peak mass flow [kg/s]",
+             "energy.pump_hydraulic_J": "pump hydraulic energy [J]"}
+    for ax, k in zip(axes.flat, keys):
+        v = res.metrics[k]
+        ax.hist(v[np.isfinite(v)], bins=30)
+        ax.set_xlabel(units[k])
+        ax.set_ylabel("samples [-]")
+    fig.suptitle(f"{res.scenario.name}: {res.values.shape[0]} samples of {', '.join(res.keys)}",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
