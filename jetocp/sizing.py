@@ -725,8 +725,13 @@ class SweepResult:
                 fig.colorbar(cf, ax=ax, label=f"{q} [{unit}]")
                 if (worst > view.tol).any():
                     top = max(float(np.nanmax(worst)), view.tol) * 2 + 1
-                    ax.contourf(X, Y, worst, levels=[view.tol, top], colors="none",
-                                hatches=["///"])
+                    with plt.rc_context({"hatch.color": "0.15", "hatch.linewidth": 0.6}):
+                        ax.contourf(X, Y, worst, levels=[view.tol, top], colors="none",
+                                    hatches=["///"])
+                    if (worst <= view.tol).any():
+                        ax.contour(X, Y, worst, levels=[view.tol], colors="lime",
+                                   linewidths=2.0)
+                        ax.plot([], [], "-", color="lime", lw=2, label="feasible set boundary")
                 for c in view.constraints:
                     m = view.margins[c.name]
                     if np.nanmin(m) < 0 < np.nanmax(m):

@@ -46,7 +46,8 @@ def run(args: argparse.Namespace) -> int:
         if res.sweep is not None and not args.no_figures:
             (tmp / "figures").mkdir()
             res.sweep.plot(tmp / "figures", ["pump_power_W"], formats=cfg["formats"],
-                           optimum=(res.design["D1"], res.design["D2"]))
+                           optimum=(res.design["D1"], res.design["D2"]),
+                           optimum_label="NLP optimum")
     print(f"jetocp size: {sc.name} ({sc.params.name} preset): {res.message()}")
     if res.status == "optimal":
         print(f"  IPOPT {res.ipopt_status}, {res.iterations} iterations; "
