@@ -322,3 +322,28 @@ def test_fuzz_tables(grid, cons):
         sizing.nlp_from_spec({}, g)
     except InputError as exc:
         assert str(exc) and "\n" not in str(exc)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(m_dry=st.floats(50, 120), kappa=st.floats(1.05, 1.2), vj_max=st.floats(12, 25),
+       vh_max=st.floats(5, 12), p_max=st.floats(3e5, 7e5), z=st.floats(3, 15),
+       preset=st.sampled_from([thesis, default]))
+def test_nlp_never_beaten_by_grid(m_dry, kappa, vj_max, vh_max, p_max, z, preset):
+    """Random problems: an 'optimal' answer is feasible and no grid point beats it; an
+    'infeasible' answer has no feasible grid point and no grid point violates less."""
+    p = preset().override({"jetpack.m_dry": m_dry, "jetpack.kappa": kappa})
+    lims = {"jet_velocity": {"max": vj_max}, "hose_velocity": {"max": vh_max},
+            "pump_pressure": {"max": p_max}}
+    r = sizing.size(p, grid={"altitude_m": z}, constraints=lims,
+                    nlp={"check_grid_n": 120, "sensitivities": False})
+    sw = sizing.sweep(p, sizing.Grid(np.linspace(0.08, 0.15, 150), np.linspace(0.03, 0.08, 150),
+                                     z), constraints=lims, progress=False)
+    if r.status == "optimal":
+        assert max(r.margins.values()) <= 1e-6
+        feas = sw.feasible
+        if feas.any():
+            assert sw.data["pump_power_W"][feas].min() >= r.objective_value * (1 - 1e-7)
+    else:
+        assert not sw.feasible.any()
+        worst = np.max(np.stack(list(sw.margins.values())), axis=0)
+        assert worst.min() >= r.infeasibility["max_violation"] * (1 - 1e-6)
