@@ -180,6 +180,8 @@ class OCPSpec(_Spec):
     T_guess: float = _opt(8.0, "s", "initial guess of the final time", lo=1e-3, hi=1e5)
     jet_velocity_max: float = _opt(math.inf, "m/s", "path limit on the jet velocity of the "
                                    "hydraulics (ṁ/(ρ n A2)); inf = none", lo=0, hi=math.inf)
+    power_max: float = _opt(math.inf, "W", "path limit on the hydraulic pump power ṁ g h_pump "
+                            "(Eq 3.36); inf = none", lo=0, hi=math.inf)
     minimise: str = _opt("energy", "-", "'energy' ∫ṁ g h_pump dt (Eq 3.36), 'time' T, or "
                          "'mixed' energy + time_price·T", choices=OBJECTIVES)
     time_price: float = _opt(20e3, "W", "'mixed': price of one second in J (an equivalent power)",
@@ -394,6 +396,12 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
             raise InputError(f"end state unreachable: the {what} ({m:.2f} kg/s) needs a jet "
                              f"velocity of {vj:.2f} m/s > jet_velocity_max_m_s = "
                              f"{spec.jet_velocity_max:g}")
+    for m, z, what in ((m0, float(b.guess0[STATE_NAMES[spec.model].index("z")]), what0),
+                       (mf, spec.z_f, whatf)):
+        Pw = float(M.hydraulics(mdot=m, z=z, v_i=0, p=p)["P_hyd"])
+        if Pw > spec.power_max:
+            raise InputError(f"end state unreachable: the {what} ({m:.2f} kg/s) needs a pump "
+                             f"power of {Pw:.0f} W > power_max_W = {spec.power_max:g}")
     if spec.end == "hover" and spec.z_f > (spec.z0 if spec.start == "hover" else 0.0):
         # climbing needs thrust above the final weight at some point
         cap = spec.mdot_max
@@ -592,7 +600,7 @@ class TrajectoryProblem:
     # -- structure ------------------------------------------------------------------------
     def _structure(self, spec: OCPSpec, codesign: CodesignSpec | None) -> tuple:
         return (spec.model, spec.start, spec.end, math.isfinite(spec.jet_velocity_max),
-                codesign is not None, spec.minimise == "time")
+                math.isfinite(spec.power_max), codesign is not None)
 
     def _scales(self) -> tuple[np.ndarray, np.ndarray, float]:
         s, names = self.spec, self.model.state_names
@@ -646,6 +654,7 @@ class TrajectoryProblem:
         # power is scaled so the energy quadrature is O(1)
         P_ref = float(steady.hover_point(self.params, max(spec.z_f, spec.z0))["pump_power_W"])
         self._E_ref = P_ref * Ts
+        self._P_ref = P_ref
         xa, ua, pa = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", np_)
         f_aug = ca.Function("faug", [xa, ua, pa], [ca.vertcat(mdl.f(xa, ua, pa),
                                                               mdl.power(xa, pa) / P_ref)])
@@ -700,9 +709,12 @@ class TrajectoryProblem:
         g_blocks.append(("start_equilibrium", g0))
         g_blocks.append(("end_equilibrium", gf))
         hydm = mdl.hyd.map(N + 1)
-        if math.isfinite(spec.jet_velocity_max):
+        if math.isfinite(spec.jet_velocity_max) or math.isfinite(spec.power_max):
             hy = hydm(X, ca.repmat(p_used, 1, N + 1))
+        if math.isfinite(spec.jet_velocity_max):
             g_blocks.append(("jet_velocity", ca.vec(hy[0]) / 10.0))
+        if math.isfinite(spec.power_max):
+            g_blocks.append(("pump_power", ca.vec(hy[4]) / P_ref))
         if design_names:
             hf = mdl.hyd(X[:, N], p_used)
             m_f = mdl.mass(X[:, N], p_used)
@@ -824,6 +836,9 @@ class TrajectoryProblem:
             if name == "jet_velocity":
                 lbg.append(np.full(n, -np.inf))
                 ubg.append(np.full(n, spec.jet_velocity_max / 10.0))
+            elif name == "pump_power":
+                lbg.append(np.full(n, -np.inf))
+                ubg.append(np.full(n, spec.power_max / self._P_ref))
             elif name == "sizing":
                 lbg.append(np.array([-np.inf, -np.inf, cd.weight_ratio_min, -np.inf,
                                      cd.reynolds_min / 1e5]))

@@ -260,3 +260,15 @@ def test_infeasible_after_the_checks_is_reported_by_ipopt():
     with pytest.raises(SolverError, match="Infeasible|Restoration|Maximum|Converged_To"):
         optimise_trajectory(TH, OCPSpec(T_min=1.0, T_max=1.0, T_guess=1.0),
                             Transcription(N=30, max_iter=300), mesh_check=False)
+
+
+def test_pump_power_path_limit(canonical):
+    _, r = canonical
+    rp = TrajectoryProblem(TH, OCPSpec(power_max=19.7e3), Transcription(N=100)).solve()
+    assert rp.success
+    assert r.peak_power_W > 19.7e3                          # the limit bites ...
+    assert rp.signals["pump_power_W"].max() <= 19.7e3 * (1 + 1e-6)   # ... and holds
+    assert rp.energy_J > r.energy_J
+    assert rp.resim_final_error < 1e-3
+    with pytest.raises(InputError, match="power_max_W"):    # below the hover power at 10 m
+        TrajectoryProblem(TH, OCPSpec(power_max=16e3), Transcription(N=10))
