@@ -186,12 +186,13 @@ def signal_block(spec: Any, where: str, t: Any, blocks: Blocks, names: Mapping[s
         t0 = blocks.param(f"{where}.time", _num(spec, "time", where, 0.0, lo=0, unit="s"))
         return ca.if_else(t >= t0, par(f"final{d}"), par(f"initial{d}", 0.0))
     if kind == "ramp":
-        check_keys(spec, ["type", "start_time", f"initial{d}", f"slope{d}_s", f"final{d}"], where)
+        sk = "slope_deg_s" if angle else "slope"       # per second
+        check_keys(spec, ["type", "start_time", f"initial{d}", sk, f"final{d}"], where)
         t0 = blocks.param(f"{where}.start_time",
                           _num(spec, "start_time", where, 0.0, lo=0, unit="s"))
-        y = par(f"initial{d}", 0.0) + par(f"slope{d}_s") * ca.fmax(t - t0, 0)
+        y = par(f"initial{d}", 0.0) + par(sk) * ca.fmax(t - t0, 0)
         if f"final{d}" in spec:
-            slope = float(spec[f"slope{d}_s"])
+            slope = float(spec[sk])
             y = ca.fmin(y, par(f"final{d}")) if slope >= 0 else ca.fmax(y, par(f"final{d}"))
         return y
     if kind == "table":

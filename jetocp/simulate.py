@@ -602,8 +602,9 @@ class Integrator:
                         "disable_internal_warnings": True}
                 F = ca.integrator("sim", "cvodes", self.dae, 0.0, grid, opts)
             elif method == "rk4":
+                # CasADi's option is the total number of steps over the horizon
                 F = ca.integrator("sim", "rk", self.dae, 0.0, grid,
-                                  {"number_of_finite_elements": o.rk4_steps})
+                                  {"number_of_finite_elements": o.rk4_steps * n_out})
             else:                          # fallback: fine fixed-step RK4 on one interval
                 F = ca.integrator("sim_rk", "rk", self.dae, 0.0, grid,
                                   {"number_of_finite_elements": 200})
@@ -716,6 +717,7 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
                     break
             last = j
         stats["segments"] += 1
+        _project(system, X[:, k + 1:last + 1], rest)
         seg = X[:, k + 1:last + 1]
         if not np.all(np.isfinite(seg)):
             bad = k + 1 + int(np.flatnonzero(~np.all(np.isfinite(seg), axis=0))[0])
@@ -735,6 +737,18 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
         if len(stats["impacts"]) + len(stats["liftoffs"]) > 20000:
             raise SolverError("more than 20000 surface events: the run chatters on the surface")
     return rest
+
+
+def _project(system: System, Xs: np.ndarray, rest: np.ndarray) -> None:
+    """A resting body is exactly on the surface (CVODES's dense output adds ~1e-24 m noise to
+    its held states); integrator roundoff below the surface (< 1 nm) is projected onto it."""
+    for i, s in enumerate(system.surfaces):
+        if rest[i]:
+            Xs[s.z_index] = 0.0
+            Xs[s.v_index] = 0.0
+        else:
+            zz = Xs[s.z_index]
+            zz[(s.side * zz < 0) & (s.side * zz > -1e-9)] = 0.0
 
 
 def _first_event(system: System, X: np.ndarray, t: np.ndarray, k: int, last: int,
@@ -808,6 +822,7 @@ def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, 
         new[i] = 0.0
         stats["liftoffs"].append({"body": s.name, "t_s": te})
     xb = integ.run_safe(xe, pq, new, tb - te, stats) if tb - te > 1e-12 else xe
+    _project(system, xb[:, None], new)
     return xb, new
 
 
