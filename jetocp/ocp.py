@@ -26,7 +26,7 @@ from typing import Any, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from . import steady
+from . import sizing, steady
 from .errors import InputError, SolverError
 from .models import INPUT_NAMES, STATE_NAMES, UNITS, models
 from .params import Parameters, numeric_names
@@ -191,6 +191,14 @@ class OCPSpec(_Spec):
                       choices=("smooth", "simulation"))
 
 
+# Chapter-5 conditions as rows of the co-design NLP: (quantity of jetocp.sizing, row scale),
+# in the order of the CodesignSpec limits below.
+_SIZING_ROWS = [("jet_velocity_m_s", 10.0), ("hose_velocity_m_s", 10.0), ("weight_ratio", 1.0),
+                ("pump_pressure_abs_Pa", 1e5), ("reynolds", 1e5)]
+_SIZING_Q = list(sizing.QUANTITIES)
+_CH5 = {c.quantity: c for c in sizing.CHAPTER5}
+
+
 @dataclass(frozen=True)
 class CodesignSpec(_Spec):
     """D1, D2 (and a list of nozzle counts) chosen with the trajectory, sized at the final hover
@@ -202,14 +210,14 @@ class CodesignSpec(_Spec):
     D2_min: float = _opt(0.03, "m", "smallest nozzle diameter", lo=1e-3, hi=1)
     D2_max: float = _opt(0.08, "m", "largest nozzle diameter", lo=1e-3, hi=1)
     nozzles: tuple = _opt((2,), "-", "nozzle counts to try (the best one is reported)")
-    jet_velocity_max: float = _opt(15.0, "m/s", "primary condition: jet velocity at hover",
+    jet_velocity_max: float = _opt(_CH5["jet_velocity_m_s"].max, "m/s", "primary condition: jet velocity at hover",
                                    lo=0, hi=1e3)
-    hose_velocity_max: float = _opt(7.5, "m/s", "primary condition: hose velocity at hover",
+    hose_velocity_max: float = _opt(_CH5["hose_velocity_m_s"].max, "m/s", "primary condition: hose velocity at hover",
                                     lo=0, hi=1e3)
-    weight_ratio_min: float = _opt(1.5, "-", "secondary: net weight / lifted-water weight",
+    weight_ratio_min: float = _opt(_CH5["weight_ratio"].min, "-", "secondary: net weight / lifted-water weight",
                                    lo=0, hi=100)
-    pressure_abs_max: float = _opt(4e5, "Pa", "secondary: absolute pump pressure", lo=0, hi=1e8)
-    reynolds_min: float = _opt(6e4, "-", "secondary: hose Reynolds number", lo=0, hi=1e9)
+    pressure_abs_max: float = _opt(_CH5["pump_pressure_abs_Pa"].max, "Pa", "secondary: absolute pump pressure", lo=0, hi=1e8)
+    reynolds_min: float = _opt(_CH5["reynolds"].min, "-", "secondary: hose Reynolds number", lo=0, hi=1e9)
     grid_D1: int = _opt(6, "-", "grid points in D1 for the grid comparison (0: none)", lo=0,
                         hi=200, integer=True)
     grid_D2: int = _opt(6, "-", "grid points in D2 for the grid comparison", lo=0, hi=200,
@@ -223,6 +231,8 @@ class CodesignSpec(_Spec):
         if self.D1_min > self.D1_max or self.D2_min > self.D2_max:
             raise InputError("[codesign]: empty diameter range (D1_min_m > D1_max_m or "
                              "D2_min_m > D2_max_m)")
+
+
 
 
 # ---------------------------------------------------------------------------------------------
@@ -716,12 +726,13 @@ class TrajectoryProblem:
         if math.isfinite(spec.power_max):
             g_blocks.append(("pump_power", ca.vec(hy[4]) / P_ref))
         if design_names:
-            hf = mdl.hyd(X[:, N], p_used)
-            m_f = mdl.mass(X[:, N], p_used)
-            m_dry = p_used[_pidx("jetpack.m_dry")]
-            ratio = m_f / (m_f - m_dry)
-            g_blocks.append(("sizing", ca.vertcat(hf[0] / 10, hf[1] / 10, ratio, hf[3] / 1e5,
-                                                  hf[2] / 1e5)))
+            # the sizing module's own hover quantities (one definition of the Chapter-5
+            # conditions), at the final altitude of the chosen D1, D2
+            q = sizing.point_function(self.params.model)(Dv[0] * self._dscale[0],
+                                                          Dv[1] * self._dscale[1],
+                                                          X[mdl.iz, N], p_used)
+            g_blocks.append(("sizing", ca.vertcat(*[q[_SIZING_Q.index(n)] / sc
+                                                    for n, sc in _SIZING_ROWS])))
         E = E_scaled * P_ref
         J = (W[0] * E + W[1] * T) / self._E_ref
         w = ca.vertcat(Tv, ca.vec(Xs), ca.vec(Us), ca.vec(Xcs), Dv)
@@ -840,10 +851,12 @@ class TrajectoryProblem:
                 lbg.append(np.full(n, -np.inf))
                 ubg.append(np.full(n, spec.power_max / self._P_ref))
             elif name == "sizing":
-                lbg.append(np.array([-np.inf, -np.inf, cd.weight_ratio_min, -np.inf,
-                                     cd.reynolds_min / 1e5]))
-                ubg.append(np.array([cd.jet_velocity_max / 10, cd.hose_velocity_max / 10,
-                                     np.inf, cd.pressure_abs_max / 1e5, np.inf]))
+                lims = [(-np.inf, cd.jet_velocity_max), (-np.inf, cd.hose_velocity_max),
+                        (cd.weight_ratio_min, np.inf), (-np.inf, cd.pressure_abs_max),
+                        (cd.reynolds_min, np.inf)]
+                sc = np.array([r[1] for r in _SIZING_ROWS])
+                lbg.append(np.array([lo for lo, _ in lims]) / sc)
+                ubg.append(np.array([hi for _, hi in lims]) / sc)
             else:
                 lbg.append(np.zeros(n))
                 ubg.append(np.zeros(n))
@@ -1123,11 +1136,10 @@ def _codesign_start(params: Parameters, cd: CodesignSpec) -> Parameters:
 
 
 def sizing_at_hover(params: Parameters, z: float) -> dict[str, float]:
-    """The Chapter-5 sizing quantities at hover (from :func:`jetocp.steady.hover_point`)."""
-    hp = steady.hover_point(params, z)
-    return dict(jet_velocity_m_s=hp["jet_velocity_m_s"], hose_velocity_m_s=hp["hose_velocity_m_s"],
-                weight_ratio=hp["weight_ratio"], pump_pressure_abs_Pa=hp["pump_pressure_abs_Pa"],
-                reynolds=hp["reynolds"])
+    """The Chapter-5 sizing quantities at hover altitude z [m] (:func:`jetocp.sizing.point_function`)."""
+    q = np.array(sizing.point_function(params.model)(params.jetpack.D1, params.jetpack.D2, z,
+                                                      params.vector())).ravel()
+    return {n: float(q[_SIZING_Q.index(n)]) for n, _ in _SIZING_ROWS}
 
 
 def sizing_ok(params: Parameters, z: float, cd: CodesignSpec) -> tuple[bool, list[str]]:
@@ -1253,8 +1265,8 @@ OCP_TABLES: dict[str, list[str]] = {
 
 
 def split_overrides(overrides: Sequence[str] | None) -> tuple[list[str], dict[str, dict[str, Any]]]:
-    """``--set`` items: ``ocp.z_f_m=15``, ``transcription.N=50`` ... edit the scenario tables;
-    everything else is a parameter (``jetpack.m_dry=90``)."""
+    """``--set`` items: ``ocp.z_f_m=15``, ``transcription.N=50`` ... edit the scenario tables,
+    ``preset=default`` the preset; everything else is a parameter (``jetpack.m_dry=90``)."""
     from .params import parse_value
     params: list[str] = []
     tables: dict[str, dict[str, Any]] = {}
@@ -1264,7 +1276,9 @@ def split_overrides(overrides: Sequence[str] | None) -> tuple[list[str], dict[st
                              f"jetpack.m_dry=90")
         k, v = (s.strip() for s in item.split("=", 1))
         top = k.split(".")[0]
-        if top in OCP_TABLES:
+        if k == "preset":
+            tables.setdefault("", {})["preset"] = parse_value(v)
+        elif top in OCP_TABLES:
             if k.count(".") != 1:
                 raise InputError(f"--set {k}: expected {top}.<key>")
             tables.setdefault(top, {})[k.split(".")[1]] = parse_value(v)
@@ -1285,6 +1299,7 @@ def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> di
         doc, path = load_toml(source), Path(source)
     where = str(path) if path else "scenario"
     pov, tov = split_overrides(overrides)
+    doc.update(tov.pop("", {}))           # --set preset=default
     for t, kv in tov.items():
         tab = doc.setdefault(t, {})
         if not isinstance(tab, dict):

@@ -106,3 +106,24 @@ def test_codesign_cli_reports_sizes_and_grid(tmp_path):
     solved = [row for row in g["rows"] if row.get("status") == "Solve_Succeeded"]
     assert solved
     assert all(r["objective"] <= row["objective"] * (1 + 1e-7) for row in solved)
+
+
+def test_initial_guess_from_the_pid_simulation_reaches_the_same_optimum(tmp_path):
+    res = {}
+    for guess in ("smooth", "simulation"):
+        out = tmp_path / guess
+        assert main(["optimise", str(SCEN / "takeoff_min_energy.toml"), "--out", str(out),
+                     "--no-figures", "--set", "transcription.N=40", "--set", f"ocp.guess={guess}",
+                     "--set", "verification.mesh_check=false"]) == 0
+        res[guess] = json.loads((out / "result.json").read_text())
+    assert res["simulation"]["energy_J"] == pytest.approx(res["smooth"]["energy_J"], rel=1e-6)
+    assert res["simulation"]["ocp"]["guess"] == "simulation"
+
+
+def test_preset_can_be_switched_with_set(tmp_path):
+    out = tmp_path / "d"
+    assert main(["optimise", str(SCEN / "takeoff_min_time.toml"), "--out", str(out),
+                 "--no-figures", "--set", "preset=default", "--set", "transcription.N=30",
+                 "--set", "verification.mesh_check=false"]) == 0
+    r = json.loads((out / "result.json").read_text())
+    assert r["preset"] == "default"
