@@ -8,6 +8,7 @@ from .errors import InputError, JetocpError, ParameterError, SolverError
 from .models import ModelSet, models
 from .params import AUV, Conventions, Environment, Hydraulics, Jetpack, Parameters, default, preset, thesis
 from .scenario import Scenario, load_scenario
+from .sizing import CHAPTER5, QUANTITIES, Constraint, Grid, SizingResult, SweepResult, size, sweep
 from .steady import StateSpace, cruise_point, hover_mdot, hover_point, takeoff_mdot, trim_cruise, trim_hover
 
 __version__ = "0.1.0"
@@ -16,4 +17,5 @@ __all__ = [
     "preset", "thesis", "models", "ModelSet", "InputError", "JetocpError", "ParameterError",
     "SolverError", "Scenario", "load_scenario", "StateSpace", "cruise_point", "hover_mdot",
     "hover_point", "takeoff_mdot", "trim_cruise", "trim_hover",
+    "sweep", "size", "SweepResult", "SizingResult", "Constraint", "Grid", "CHAPTER5", "QUANTITIES",
 ]

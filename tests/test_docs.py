@@ -17,7 +17,7 @@ def test_scenario_reference_is_generated():
 
 
 MODULES = ["jetocp", "jetocp.params", "jetocp.models", "jetocp.steady", "jetocp.scenario",
-           "jetocp.output", "jetocp.errors"]
+           "jetocp.output", "jetocp.errors", "jetocp.sizing"]
 
 
 @pytest.mark.parametrize("modname", MODULES)
