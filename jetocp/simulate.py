@@ -92,9 +92,9 @@ def _split_overrides(overrides: Iterable[str] | None) -> tuple[list[str], list[t
         k, v = (s.strip() for s in item.split("=", 1))
         if k.startswith("params."):
             params.append(f"{k[len('params.'):]}={v}")
-        elif k in pkeys or (k.count(".") == 1 and k.split(".")[0] in ("env", "hydraulics",
-                                                                      "model")):
-            params.append(f"{k}={v}")
+        elif k in pkeys or (k.count(".") == 1 and k.split(".")[0] in SECTIONS
+                            and k.split(".")[1] not in BODY_KEYS.get(k.split(".")[0], [])):
+            params.append(f"{k}={v}")      # a parameter (typos get the parameter suggestion)
         else:
             doc.append((k, parse_value(v)))
     return params, doc
@@ -132,11 +132,36 @@ def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
                              f"parameter 'section.field' or a scenario key under "
                              f"{', '.join(SIM_TABLES)})")
         _set_path(doc, k, v)
-    sc = load_scenario(doc, pov, expect="simulate", tables=SIM_TABLES)
+    try:
+        sc = load_scenario(doc, pov, expect="simulate", tables=SIM_TABLES)
+    except InputError as exc:
+        raise _located(exc, path) from None
     sc.path = path
     if path is not None:
         _rename_where(sc, str(path))
     return sc
+
+
+def _located(exc: InputError, path: Path | None) -> InputError:
+    """The same error with the scenario file and, where the key is found, its line number."""
+    import re
+    msg = str(exc)
+    if path is None:
+        return exc
+    if msg.startswith("scenario"):
+        msg = str(path) + msg[len("scenario"):]
+    elif not msg.startswith(str(path)) and not msg.startswith("--set"):
+        msg = f"{path}: {msg}"
+    m = re.search(r"unknown (?:key|signal|parameter) '([^']+)'", msg) or \
+        re.search(r"([A-Za-z_][\w\[\]]*) = ", msg)
+    if m and path.is_file():
+        key = m.group(1).split(".")[-1].split("[")[0]
+        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+            if re.match(rf'\s*"?{re.escape(key)}"?\s*=', line) or \
+                    re.search(rf'=\s*"{re.escape(m.group(1))}"', line):
+                msg += f" (line {i})"
+                break
+    return InputError(msg)
 
 
 def _rename_where(sc: Scenario, where: str) -> None:
@@ -604,10 +629,11 @@ class Integrator:
             elif method == "rk4":
                 # CasADi's option is the total number of steps over the horizon
                 F = ca.integrator("sim", "rk", self.dae, 0.0, grid,
-                                  {"number_of_finite_elements": o.rk4_steps * n_out})
+                                  {"number_of_finite_elements": o.rk4_steps * n_out,
+                                   "show_eval_warnings": False})
             else:                          # fallback: fine fixed-step RK4 on one interval
                 F = ca.integrator("sim_rk", "rk", self.dae, 0.0, grid,
-                                  {"number_of_finite_elements": 200})
+                                  {"number_of_finite_elements": 200, "show_eval_warnings": False})
             self._cache[key] = F
         return self._cache[key]
 
@@ -719,10 +745,17 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
         stats["segments"] += 1
         _project(system, X[:, k + 1:last + 1], rest)
         seg = X[:, k + 1:last + 1]
-        if not np.all(np.isfinite(seg)):
-            bad = k + 1 + int(np.flatnonzero(~np.all(np.isfinite(seg), axis=0))[0])
-            raise SolverError(f"integrator produced non-finite states at t = {t[bad]:.4g} s "
-                              f"(the closed loop diverges)", _partial(t, X, bad))
+        good = np.all(np.isfinite(seg) & (np.abs(seg) < 1e15), axis=0)
+        if not np.all(good):
+            bad = k + 1 + int(np.flatnonzero(~good)[0])
+            bad_state = system.x_names[int(np.flatnonzero(~(np.isfinite(X[:, bad]) & (
+                np.abs(X[:, bad]) < 1e15)))[0])]
+            hint = (" — a fixed RK4 step too large for the fastest dynamics (e.g. the derivative "
+                    "filter N) diverges: reduce dt or raise rk4_steps"
+                    if integ.opts.method == "rk4" else "")
+            raise SolverError(f"integrator ({integ.opts.method}) diverged between t = "
+                              f"{t[bad - 1]:.6g} s and {t[bad]:.6g} s: state '{bad_state}' is "
+                              f"not finite (or beyond 1e15){hint}", _partial(t, X, bad))
         ev = _first_event(system, X, t, k, last, rest, pv, qv)
         if ev is None:
             R[:, k + 1:last + 1] = rest[:, None]
@@ -946,8 +979,11 @@ def simulate(scenario: Scenario | str | Path | Mapping[str, Any],
     Raises InputError for a bad scenario, SolverError (with the partial run in ``.result``) when
     the integrator fails or the loop diverges to non-finite values."""
     sc = load_sim_scenario(scenario, overrides)
-    system = build_system(sc)
-    t_end, dt, opts = _options(sc)
+    try:
+        system = build_system(sc)
+        t_end, dt, opts = _options(sc)
+    except InputError as exc:
+        raise _located(exc, sc.path) from None
     t, X, stats = integrate(system, t_end, dt, opts)
     return result_from_states(system, sc, t, X, stats)
 

@@ -515,7 +515,8 @@ def _fmt(v: float) -> str:
 
 def format_table(rows: list[Row], notes: bool = True) -> str:
     """A plain-text table: scenario, quantity, source, expected, jetocp, diff, tol, status, note."""
-    head = ["scenario", "quantity", "source", "expected", "jetocp", "rel diff", "tol", "status"]
+    head = ["scenario", "quantity", "source", "dissertation / closed form", "jetocp", "rel diff",
+            "tol", "status"]
     body = []
     for r in rows:
         c = r.check
