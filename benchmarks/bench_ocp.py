@@ -257,14 +257,12 @@ def main() -> None:
     rows = resolves(prob, first, j["total"])
     print("re-solve of the built jetocp problem (warm start), vs its first build + solve "
           f"({j['total']:.3f} s) and its cold solve alone ({j['solve']:.3f} s):")
-    for k, (label, dt, it, E) in enumerate(rows):
-        note = "  (includes building the warm-start IPOPT instance once)" if k == 0 else ""
+    for label, dt, it, E in rows:
         print(f"  {label:<22}{dt:8.4f} s {it:4d} iters  E = {E:10.1f} J   "
-              f"{j['total'] / dt:6.1f}x vs first, {j['solve'] / dt:5.1f}x vs cold solve{note}")
-    steady_rows = rows[1:]
-    med = statistics.median(dt for _, dt, _, _ in steady_rows)
-    print(f"median re-solve (after the first) {med:.4f} s: {j['total'] / med:.1f}x faster than "
-          f"the first build + solve (aim >= 10x), {j['solve'] / med:.1f}x than a cold solve")
+              f"{j['total'] / dt:6.1f}x vs first, {j['solve'] / dt:5.1f}x vs cold solve")
+    med = statistics.median(dt for _, dt, _, _ in rows)
+    print(f"median re-solve {med:.4f} s: {j['total'] / med:.1f}x faster than the first "
+          f"build + solve (aim >= 10x), {j['solve'] / med:.1f}x than a cold solve")
 
 
 if __name__ == "__main__":

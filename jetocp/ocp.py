@@ -743,7 +743,7 @@ class TrajectoryProblem:
         self._shapes = dict(nx=nx, nu=nu, N=N, d=d, nd=len(design_names))
         self._design_names = design_names
         self._boundary_cache = b
-        self._make_solver(warm=False)
+        self._make_solver("primary")
 
     def _active_design(self, params: Parameters, spec: OCPSpec, cd: CodesignSpec,
                        D: np.ndarray) -> tuple[list[str], dict[str, float]]:
@@ -791,22 +791,25 @@ class TrajectoryProblem:
             q = q + step[nx]
         return ca.Function("F", [x, u, hh, p], [xk, q]).map(N)
 
-    def _make_solver(self, warm: bool) -> Any:
-        if warm in self._solvers:
-            return self._solvers[warm]
+    def _make_solver(self, kind: str) -> Any:
+        """'primary': IPOPT set up for warm starts (primal-dual start, small barrier parameter),
+        used for every solve — from a previous result, and also from the initial guess with
+        zero multipliers, which on every bundled scenario converges in fewer iterations than
+        IPOPT's default start; 'fallback': IPOPT's default start, built only if a primary solve
+        fails (the failure is then retried once from the initial guess)."""
+        if kind in self._solvers:
+            return self._solvers[kind]
         opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                                 "ipopt.tol": self.tr.tol, "ipopt.max_iter": self.tr.max_iter}
-        if warm:
-            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+        if kind == "primary":
+            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
                          "ipopt.warm_start_bound_push": 1e-9,
                          "ipopt.warm_start_bound_frac": 1e-9,
                          "ipopt.warm_start_slack_bound_push": 1e-9,
                          "ipopt.warm_start_slack_bound_frac": 1e-9,
                          "ipopt.warm_start_mult_bound_push": 1e-9})
-        if not warm and self._solvers:
-            pass
         S = ca.nlpsol("ocp", "ipopt", self._nlp, opts)
-        self._solvers[warm] = S
+        self._solvers[kind] = S
         return S
 
     # -- numbers --------------------------------------------------------------------------
@@ -960,17 +963,31 @@ class TrajectoryProblem:
         bnd = self._bounds(params, spec, cd)
         args: dict[str, Any] = dict(lbx=bnd["lbx"], ubx=bnd["ubx"], lbg=bnd["lbg"],
                                     ubg=bnd["ubg"], p=bnd["p"])
+        guess = None
         if warm is not None and warm.w is not None:
-            S = self._make_solver(warm=True)
             args.update(x0=warm.w, lam_x0=warm.lam_x, lam_g0=warm.lam_g)
+            start = "warm (previous result)"
         else:
-            S = self._make_solver(warm=False)
-            args["x0"] = self._guess(params, spec, cd, guess_sim)
+            guess = self._guess(params, spec, cd, guess_sim)
+            args.update(x0=guess, lam_x0=0, lam_g0=0)
+            start = "initial guess"
         t0 = time.perf_counter()
+        S = self._make_solver("primary")
         sol = S(**args)
-        wall = time.perf_counter() - t0
         st = S.stats()
+        if not st.get("success", False):
+            # one retry from the initial guess with IPOPT's default start
+            if guess is None:
+                guess = self._guess(params, spec, cd, guess_sim)
+            args = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
+            args["x0"] = guess
+            S = self._make_solver("fallback")
+            sol = S(**args)
+            st = S.stats()
+            start += f"; retried with IPOPT's default start"
+        wall = time.perf_counter() - t0
         res = self._result(sol, st, wall, params, spec, cd)
+        res.verification["ipopt_start"] = start
         if verify and res.success:
             res.verification.update(resimulate(res))
         if raise_on_failure and not res.success:
