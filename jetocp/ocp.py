@@ -794,7 +794,7 @@ class TrajectoryProblem:
     def _make_solver(self, kind: str) -> Any:
         """'primary': IPOPT set up for warm starts (primal-dual start, small barrier parameter),
         used for every solve — from a previous result, and also from the initial guess with
-        zero multipliers, which on every bundled scenario converges in fewer iterations than
+        zero multipliers, which on all bundled scenarios but one converges in fewer iterations than
         IPOPT's default start; 'fallback': IPOPT's default start, built only if a primary solve
         fails (the failure is then retried once from the initial guess)."""
         if kind in self._solvers:
