@@ -159,8 +159,9 @@ class OCPSpec(_Spec):
     z0: float = _opt(0.0, "m", "start altitude of a 'hover' start", lo=0, hi=1000)
     z_f: float = _opt(10.0, "m", "final altitude", lo=0, hi=1000)
     v_f: float = _opt(15.0, "m/s", "final horizontal speed of a 'cruise' end", lo=0, hi=200)
-    heading_f: float = _opt(math.radians(20.0), "rad", "3D: final direction of travel and yaw ψ(T)",
-                            lo=-math.pi, hi=math.pi, deg=True)
+    heading_f: float = _opt(math.radians(20.0), "rad",
+                            "3D: final direction of travel and yaw ψ(T)", lo=-math.pi, hi=math.pi,
+                            deg=True)
     psi0: float = _opt(0.0, "rad", "3D: initial yaw ψ(0)", lo=-math.pi, hi=math.pi, deg=True)
     mdot_min: float = _opt(0.0, "kg/s", "lower pump-flow bound (thrust grows with ṁ², so ṁ < 0 "
                            "must be excluded)", lo=0, hi=5000)
@@ -210,14 +211,16 @@ class CodesignSpec(_Spec):
     D2_min: float = _opt(0.03, "m", "smallest nozzle diameter", lo=1e-3, hi=1)
     D2_max: float = _opt(0.08, "m", "largest nozzle diameter", lo=1e-3, hi=1)
     nozzles: tuple = _opt((2,), "-", "nozzle counts to try (the best one is reported)")
-    jet_velocity_max: float = _opt(_CH5["jet_velocity_m_s"].max, "m/s", "primary condition: jet velocity at hover",
-                                   lo=0, hi=1e3)
-    hose_velocity_max: float = _opt(_CH5["hose_velocity_m_s"].max, "m/s", "primary condition: hose velocity at hover",
-                                    lo=0, hi=1e3)
-    weight_ratio_min: float = _opt(_CH5["weight_ratio"].min, "-", "secondary: net weight / lifted-water weight",
-                                   lo=0, hi=100)
-    pressure_abs_max: float = _opt(_CH5["pump_pressure_abs_Pa"].max, "Pa", "secondary: absolute pump pressure", lo=0, hi=1e8)
-    reynolds_min: float = _opt(_CH5["reynolds"].min, "-", "secondary: hose Reynolds number", lo=0, hi=1e9)
+    jet_velocity_max: float = _opt(_CH5["jet_velocity_m_s"].max, "m/s",
+                                   "primary condition: jet velocity at hover", lo=0, hi=1e3)
+    hose_velocity_max: float = _opt(_CH5["hose_velocity_m_s"].max, "m/s",
+                                    "primary condition: hose velocity at hover", lo=0, hi=1e3)
+    weight_ratio_min: float = _opt(_CH5["weight_ratio"].min, "-",
+                                   "secondary: net weight / lifted-water weight", lo=0, hi=100)
+    pressure_abs_max: float = _opt(_CH5["pump_pressure_abs_Pa"].max, "Pa",
+                                   "secondary: absolute pump pressure", lo=0, hi=1e8)
+    reynolds_min: float = _opt(_CH5["reynolds"].min, "-", "secondary: hose Reynolds number",
+                               lo=0, hi=1e9)
     grid_D1: int = _opt(6, "-", "grid points in D1 for the grid comparison (0: none)", lo=0,
                         hi=200, integer=True)
     grid_D2: int = _opt(6, "-", "grid points in D2 for the grid comparison", lo=0, hi=200,
@@ -1060,31 +1063,59 @@ def _target(res: OCPResult, params: Parameters, spec: OCPSpec, p_used: np.ndarra
     return tgt
 
 
-def resimulate(res: OCPResult, rtol: float = 1e-11, atol: float = 1e-11) -> dict[str, Any]:
-    """Re-simulate the optimal control with an independent integrator (scipy DOP853 on the full
-    model *with* the water surface, control held piecewise constant) and compare the final state
-    with the target. ``resim_final_error`` = max over the states of |x_sim(T) - x_target| (SI)."""
-    from scipy.integrate import solve_ivp
+def resimulate(res: OCPResult, rtol: float = 1e-11, atol: float = 1e-11,
+               integrator: str = "auto") -> dict[str, Any]:
+    """Re-simulate the optimal control with an independent integrator and compare the final
+    state with the target. ``resim_final_error`` = max over the states of |x_sim(T) − x_target|
+    (SI units).
+
+    The integrator is scipy's DOP853 (``integrator='scipy'``; an explicit Runge-Kutta method
+    sharing nothing with the transcription) or, where scipy is not installed, CasADi's CVODES
+    (adaptive BDF, ``'cvodes'``); it runs on the full model *with* the water-surface logic, the
+    control held piecewise constant, interval by interval."""
     spec, params = res.spec, res.params
     p_used = np.asarray(res.verification.get("p_used", params.vector()))
     mdl = _augmented(params, spec.model, surface=True)
     nx = len(mdl.state_names)
     xa, ua = ca.SX.sym("x", nx), ca.SX.sym("u", len(mdl.control_names))
-    fx = ca.Function("fx", [xa, ua], [ca.vertcat(mdl.f(xa, ua, p_used), mdl.power(xa, p_used))])
+    rhs = ca.vertcat(mdl.f(xa, ua, p_used), mdl.power(xa, p_used))
+    if integrator == "auto":
+        try:
+            import scipy.integrate  # noqa: F401
+            integrator = "scipy"
+        except ImportError:
+            integrator = "cvodes"
     x = np.array([res.states[n][0] for n in mdl.state_names] + [0.0])
     U = np.array([res.controls[n] for n in mdl.control_names])
     t = res.t
     traj = [x[:nx].copy()]
     nfev = 0
-    for k in range(len(t) - 1):
-        uk = U[:, k]
-        sol = solve_ivp(lambda _t, y: np.array(fx(y[:nx], uk)).ravel(), (t[k], t[k + 1]), x,
-                        method="DOP853", rtol=rtol, atol=atol)
-        if not sol.success:
-            return {"resim_final_error": math.inf, "resim_message": sol.message}
-        nfev += sol.nfev
-        x = sol.y[:, -1]
-        traj.append(x[:nx].copy())
+    if integrator == "scipy":
+        from scipy.integrate import solve_ivp
+        fx = ca.Function("fx", [xa, ua], [rhs])
+        for k in range(len(t) - 1):
+            uk = U[:, k]
+            sol = solve_ivp(lambda _t, y: np.array(fx(y[:nx], uk)).ravel(), (t[k], t[k + 1]),
+                            x, method="DOP853", rtol=rtol, atol=atol)
+            if not sol.success:
+                return {"resim_final_error": math.inf, "resim_message": sol.message}
+            nfev += sol.nfev
+            x = sol.y[:, -1]
+            traj.append(x[:nx].copy())
+        how = f"scipy DOP853 rtol={rtol:g} atol={atol:g}, {nfev} RHS calls"
+    else:
+        y, h = ca.SX.sym("y", nx + 1), ca.SX.sym("h")
+        dae = {"x": y, "p": ca.vertcat(ua, h),
+               "ode": h * ca.substitute(rhs, xa, y[:nx])}
+        I = ca.integrator("resim", "cvodes", dae, 0.0, 1.0,
+                          {"abstol": atol, "reltol": rtol, "max_num_steps": 100000})
+        for k in range(len(t) - 1):
+            try:
+                x = np.array(I(x0=x, p=np.append(U[:, k], t[k + 1] - t[k]))["xf"]).ravel()
+            except RuntimeError as exc:
+                return {"resim_final_error": math.inf, "resim_message": str(exc)}
+            traj.append(x[:nx].copy())
+        how = f"CasADi CVODES (BDF) rtol={rtol:g} atol={atol:g} (scipy not installed)"
     tgt = res.verification["target_final_state"]
     err = np.abs(x[:nx] - tgt)
     traj = np.array(traj).T
@@ -1094,7 +1125,7 @@ def resimulate(res: OCPResult, rtol: float = 1e-11, atol: float = 1e-11) -> dict
             "resim_max_node_deviation": dev,
             "resim_energy_J": float(x[nx]),
             "resim_energy_rel_diff": float(abs(x[nx] - res.energy_J) / max(res.energy_J, 1e-12)),
-            "resim_integrator": f"scipy DOP853 rtol={rtol:g} atol={atol:g}, {nfev} RHS calls"}
+            "resim_integrator": how}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1153,7 +1184,8 @@ def _codesign_start(params: Parameters, cd: CodesignSpec) -> Parameters:
 
 
 def sizing_at_hover(params: Parameters, z: float) -> dict[str, float]:
-    """The Chapter-5 sizing quantities at hover altitude z [m] (:func:`jetocp.sizing.point_function`)."""
+    """The Chapter-5 sizing quantities at hover altitude z [m]
+    (:func:`jetocp.sizing.point_function`)."""
     q = np.array(sizing.point_function(params.model)(params.jetpack.D1, params.jetpack.D2, z,
                                                       params.vector())).ravel()
     return {n: float(q[_SIZING_Q.index(n)]) for n, _ in _SIZING_ROWS}

@@ -146,7 +146,8 @@ def test_warm_resolve_equals_fresh_solve(canonical):
         assert rw.iterations < r.iterations
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=8, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(m_dry=st.floats(60, 110), z_f=st.floats(3, 20), rate=st.floats(30, 120))
 def test_random_problems_reach_their_hover(canonical, m_dry, z_f, rate):
     prob, r = canonical
@@ -272,3 +273,14 @@ def test_pump_power_path_limit(canonical):
     assert rp.resim_final_error < 1e-3
     with pytest.raises(InputError, match="power_max_W"):    # below the hover power at 10 m
         TrajectoryProblem(TH, OCPSpec(power_max=16e3), Transcription(N=10))
+
+
+def test_resimulation_integrators_agree(canonical):
+    """scipy DOP853 and the CVODES fallback (used where scipy is missing) see the same error."""
+    from jetocp.ocp import resimulate
+    _, r = canonical
+    a, b = resimulate(r, integrator="scipy"), resimulate(r, rtol=1e-10, atol=1e-10,
+                                                          integrator="cvodes")
+    assert "DOP853" in a["resim_integrator"] and "CVODES" in b["resim_integrator"]
+    assert a["resim_final_error"] < 1e-8 and b["resim_final_error"] < 1e-6
+    assert a["resim_energy_J"] == pytest.approx(b["resim_energy_J"], rel=1e-7)
