@@ -85,7 +85,9 @@ class _Spec:
             if isinstance(v, tuple):
                 continue
             if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise InputError(f"{where} = {v!r}: expected a number ({md['unit']})")
+                unit = "" if md["unit"] in ("-", "") else f" ({md['unit']})"
+                kind = "an integer" if md["integer"] else "a number"
+                raise InputError(f"{where} = {v!r}: expected {kind}{unit}")
             if math.isnan(v):
                 raise InputError(f"{where} = {v!r}: not a number")
             if md["integer"] and v != int(v):
