@@ -543,7 +543,17 @@ class OCPResult:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+        extra = []          # 2D/3D: horizontal speed and the vectoring angles (degrees)
+        if "v_x" in self.states:
+            vh = np.hypot(self.states["v_x"], self.states.get("v_y", 0 * self.states["v_x"]))
+            extra.append(("horizontal speed [m/s]", vh))
+            extra.append(("thrust angle α [deg]", np.degrees(self.states["alpha"])))
+        if "psi" in self.states:
+            extra.append(("yaw ψ [deg]", np.degrees(self.states["psi"])))
+        fig, ax = plt.subplots(3 + len(extra), 1, figsize=(7, 8 + 2 * len(extra)), sharex=True)
+        for a, (lab, y) in zip(ax[3:], extra):
+            a.plot(self.t, y, label="optimal")
+            a.set_ylabel(lab)
         ax[0].plot(self.t, self.states["z"], label="optimal")
         ax[1].plot(self.t, self.states["mdot"], label="optimal")
         ax[2].plot(self.t, self.signals["pump_power_W"] / 1e3, label="optimal")
@@ -566,7 +576,7 @@ class OCPResult:
         ax[0].set_ylabel("altitude z [m]")
         ax[1].set_ylabel("pump flow ṁ [kg/s]")
         ax[2].set_ylabel("pump power [kW]")
-        ax[2].set_xlabel("time [s]")
+        ax[-1].set_xlabel("time [s]")
         for a in ax:
             a.grid(True, alpha=0.3)
             a.legend(loc="best")
