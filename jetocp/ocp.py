@@ -537,6 +537,11 @@ class OCPResult:
             cols[k] = v
         return cols
 
+    def to_csv(self, path: str) -> None:
+        """trajectory.csv: node values of every state, control and signal (unit in the name)."""
+        from .output import write_csv
+        write_csv(path, self.columns())
+
     def plot(self, path: str | None = None, others: Sequence[tuple[str, Any]] = ()) -> Any:
         """Altitude, flow and pump power vs time (plus optional (label, SimResult-like) overlays
         with ``.t`` and ``.signals['z_m','mdot_kg_s','pump_power_W']``)."""
@@ -1292,7 +1297,7 @@ def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02) -> dic
     settled = math.isfinite(ts)
     t_end = ts if settled else float(t[-1])
     k = t <= t_end + 1e-12
-    E_pid = float(np.trapezoid(P[k], t[k]))
+    E_pid = float(np.sum(0.5 * (P[k][1:] + P[k][:-1]) * np.diff(t[k])))    # trapezoid
     pid = {"scenario": getattr(sim, "name", "simulation"), "energy_J": E_pid, "time_s": t_end,
            "settled": settled, "settling_band": band,
            "peak_power_W": float(P[k].max()), "peak_mass_flow_kg_s": float(md[k].max()),

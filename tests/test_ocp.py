@@ -52,7 +52,8 @@ def test_canonical_resimulated_with_independent_integrator(canonical):
 def test_energy_is_the_integral_of_the_hydraulic_power(canonical):
     _, r = canonical
     # trapezoid on the node values of ṁ g h_pump (independent of the collocation quadrature)
-    E = np.trapezoid(r.signals["pump_power_W"], r.t)
+    P, t = r.signals["pump_power_W"], r.t
+    E = np.sum(0.5 * (P[1:] + P[:-1]) * np.diff(t))
     assert E == pytest.approx(r.energy_J, rel=2e-3)
 
 
@@ -284,3 +285,16 @@ def test_resimulation_integrators_agree(canonical):
     assert "DOP853" in a["resim_integrator"] and "CVODES" in b["resim_integrator"]
     assert a["resim_final_error"] < 1e-8 and b["resim_final_error"] < 1e-6
     assert a["resim_energy_J"] == pytest.approx(b["resim_energy_J"], rel=1e-7)
+
+
+def test_docs_quote_the_numbers_the_code_produces(canonical):
+    """docs/optimal_control.md cannot drift from the canonical result it reports."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parent.parent / "docs" / "optimal_control.md").read_text(
+        encoding="utf-8")
+    _, r = canonical
+    row = re.search(r"\| collocation Legendre d=3 \| 100 \| ([\d.]+) \| ([\d.]+) \|", text)
+    assert float(row.group(1)) == pytest.approx(r.energy_J, rel=1e-5)
+    assert float(row.group(2)) == pytest.approx(r.final_time_s, rel=1e-5)
+    assert f"{r.peak_power_W / 1e3:.2f} kW" in text
