@@ -1014,6 +1014,27 @@ class TrajectoryProblem:
             raise SolverError(f"IPOPT: {res.status} after {res.iterations} iterations", res)
         return res
 
+    def sweep(self, key: str, values: Sequence[float], warm: "OCPResult | None" = None,
+              verify: bool = False) -> list[OCPResult]:
+        """Re-solve over a list of values of one number — an :class:`OCPSpec` field
+        (``'z_f'``, ``'mdot_rate_max'`` ...) or a parameter key (``'jetpack.m_dry'``) — each
+        solve warm-started from its neighbour. Failed points are returned with their status."""
+        spec_fields = {f.name for f in dataclasses.fields(OCPSpec)}
+        if key not in spec_fields and "." not in key:
+            raise InputError(f"sweep key '{key}': expected an OCPSpec field "
+                             f"({', '.join(sorted(spec_fields))}) or a parameter 'section.field'")
+        out: list[OCPResult] = []
+        prev = warm
+        for v in values:
+            if key in spec_fields:
+                r = self.solve(spec=self.spec.replace(**{key: v}), warm=prev, verify=verify)
+            else:
+                r = self.solve(params=self.params.override({key: v}), warm=prev, verify=verify)
+            out.append(r)
+            if r.success:
+                prev = r
+        return out
+
     def _result(self, sol: Mapping[str, Any], st: Mapping[str, Any], wall: float,
                 params: Parameters, spec: OCPSpec, cd: CodesignSpec | None) -> OCPResult:
         sh = self._shapes

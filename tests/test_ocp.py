@@ -298,3 +298,17 @@ def test_docs_quote_the_numbers_the_code_produces(canonical):
     assert float(row.group(1)) == pytest.approx(r.energy_J, rel=1e-5)
     assert float(row.group(2)) == pytest.approx(r.final_time_s, rel=1e-5)
     assert f"{r.peak_power_W / 1e3:.2f} kW" in text
+
+
+def test_sweep_chains_warm_starts_and_matches_fresh_solves(canonical):
+    prob, r = canonical
+    rs = prob.sweep("z_f", [6.0, 8.0, 12.0], warm=r)
+    assert [x.success for x in rs] == [True] * 3
+    E = [x.energy_J for x in rs]
+    assert E[0] < E[1] < r.energy_J < E[2]                  # higher costs more
+    fresh = TrajectoryProblem(TH, OCPSpec(z_f=12.0), Transcription(N=100)).solve(verify=False)
+    assert E[2] == pytest.approx(fresh.energy_J, rel=1e-6)
+    rm = prob.sweep("jetpack.m_dry", [70.0, 90.0], warm=r)
+    assert rm[0].energy_J < r.energy_J < rm[1].energy_J     # heavier costs more
+    with pytest.raises(InputError, match="sweep key"):
+        prob.sweep("altitude", [1.0])
