@@ -60,6 +60,33 @@ BODY_KEYS = {"jetpack": ["model", "initial", "inputs"],
 SIM_TABLES: dict[str, Any] = {"simulation": SIM_KEYS, "jetpack": BODY_KEYS["jetpack"],
                               "auv": BODY_KEYS["auv"], "plots": None}
 INTEGRATORS = ("cvodes", "rk4")
+SEGMENT = 2000          # output samples per integrator call while no body rests
+_CHUNKS = (2000, 1000, 500, 200, 100, 50, 20, 10, 5, 2, 1)
+
+
+def _fast_call(F: ca.Function, inputs: Mapping[int, np.ndarray], out: int = 0) -> np.ndarray:
+    """Evaluate F on numpy inputs through CasADi's buffer interface (no DM conversion, which
+    dominates for long trajectories). ``inputs``: input index -> array of the input's
+    (rows, cols) shape (1-D for a column); returns output ``out`` as (rows, cols)."""
+    buf, ev = F.buffer()
+    keep = []
+    for i, a in inputs.items():
+        a = np.asarray(a, dtype=float)
+        a = np.ascontiguousarray(a.T) if a.ndim == 2 else np.ascontiguousarray(a)
+        if a.size != F.numel_in(i):
+            raise ValueError(f"{F.name()} input {i}: {a.size} values, expected {F.numel_in(i)}")
+        keep.append(a)
+        buf.set_arg(i, memoryview(a))
+    res = np.empty((F.size2_out(out), F.size1_out(out)))
+    buf.set_res(out, memoryview(res))
+    ev()
+    return res.T
+
+
+def _chunk(m: int) -> int:
+    """Largest cached segment length <= m: integrators are built for these grid sizes only
+    (building a CVODES object per odd remainder would dominate batches with surface events)."""
+    return next(c for c in _CHUNKS if c <= m)
 ANGLE_INPUTS = {"alpha", "psi", "delta_r", "delta_d"}
 _UNIT_SUFFIX = {"m": "m", "m/s": "m_s", "kg/s": "kg_s", "rad": "deg"}
 
@@ -197,6 +224,7 @@ class System:
     surfaces: list[Surface]
     modes: ca.SX              # resting flags (parameters of the integrator)
     acc_free: ca.Function     # (x, p, q) -> free heave acceleration per surface body
+    signal_expr: ca.SX        # the signals as one SX column (for subsets)
     energy_names: list[str]
     energy_index: list[int]
     references: dict[str, float]          # signal column -> constant reference (for metrics)
@@ -206,6 +234,12 @@ class System:
     @property
     def nx(self) -> int:
         return self.x.numel()
+
+    def signal_subset(self, names: Sequence[str]) -> ca.Function:
+        """(x, p, q, rest) -> the named signals only (cheaper than all of them)."""
+        idx = [self.signal_names.index(n) for n in names]
+        return ca.Function("signals_sub", [self.x, self.p, self.q, self.modes],
+                           [self.signal_expr[idx]])
 
 
 def _col(name: str, unit: str) -> str:
@@ -492,8 +526,8 @@ def build_system(sc: Scenario) -> System:
                              else ca.SX(0, 1), modes, ca.DM.zeros(2))
     acc_free_f = ca.Function("acc_free", [X, p, q], [acc_free], ["x", "p", "q"], ["a"])
     snames = ["t_s"] + list(sig)
-    sig_f = ca.Function("signals", [X, p, q, modes], [ca.vertcat(t, *sig.values())],
-                        ["x", "p", "q", "rest"], ["y"])
+    sig_expr = ca.vertcat(t, *sig.values())
+    sig_f = ca.Function("signals", [X, p, q, modes], [sig_expr], ["x", "p", "q", "rest"], ["y"])
     x0_f = ca.Function("x0", [p, q], [ca.vertcat(*x0_parts)], ["p", "q"], ["x0"])
     qv = np.array(blocks.q_values, dtype=float)
     pv = params.vector()
@@ -508,7 +542,8 @@ def build_system(sc: Scenario) -> System:
             lim_num[c] = (s * lv[2 * i], s * lv[2 * i + 1])
     return System(x=X, rhs=rhs, p=p, q=q, x0=x0, x_names=x_names, q_names=list(blocks.q_names),
                   q_values=qv, p_values=pv, signal_names=snames, signals=sig_f,
-                  surfaces=surfaces, modes=modes, acc_free=acc_free_f, energy_names=[n for n, _ in energies], energy_index=e_index,
+                  surfaces=surfaces, modes=modes, acc_free=acc_free_f, signal_expr=sig_expr,
+                  energy_names=[n for n, _ in energies], energy_index=e_index,
                   references=refs, limits=lim_num, x0_fun=x0_f)
 
 
@@ -647,7 +682,7 @@ class Integrator:
             raise _IntegratorFailure(str(exc)) from None
         if stats is not None and self.opts.method == "cvodes":
             _add_stats(stats, F.stats())
-        return np.array(res["xf"]).reshape(len(x0), n_out)
+        return res["xf"].full().reshape(len(x0), n_out)
 
     def run_safe(self, x0: np.ndarray, pq: np.ndarray, rest: np.ndarray, h: float,
                  stats: dict[str, Any]) -> np.ndarray:
@@ -672,7 +707,7 @@ class _IntegratorFailure(Exception):
 def initial_modes(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.ndarray) -> np.ndarray:
     """Resting flags at t = 0: on the surface, not moving away from it, net force into it."""
     rest = np.zeros(2)
-    a = np.array(system.acc_free(x0, pv, qv)).reshape(-1)
+    a = system.acc_free(x0, pv, qv).full().reshape(-1)
     for i, s in enumerate(system.surfaces):
         if s.side * x0[s.z_index] <= 0 and s.side * x0[s.v_index] <= 0 and s.side * a[i] <= 0:
             rest[i] = 1.0
@@ -723,9 +758,9 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
     n = k_end
     rest = rest.copy()
     while k < n:
-        # Segments of at most 200 samples (20 while a body rests): what follows an event in a
+        # Segments of at most 2000 samples (20 while a body rests): what follows an event in a
         # segment is discarded, so this bounds the non-physical continuation to integrate.
-        last = min(n, k + (20 if rest.any() else 200))
+        last = k + _chunk(min(n - k, 20 if rest.any() else SEGMENT))
         try:
             X[:, k + 1:last + 1] = integ.run(X[:, k], pq, rest, t[last] - t[k], last - k, stats)
         except _IntegratorFailure as exc:
@@ -804,7 +839,7 @@ def _first_event(system: System, X: np.ndarray, t: np.ndarray, k: int, last: int
                 continue
         else:
             if af is None:
-                af = np.array(system.acc_free.map(last - k + 1)(X[:, k:last + 1], pv, qv))
+                af = system.acc_free(X[:, k:last + 1], pv, qv).full()   # wide call
             a = system.surfaces[i].side * af[i]
             idx = np.flatnonzero(a[1:] > 0)
             if not idx.size:
@@ -823,23 +858,39 @@ def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, 
     s = system.surfaces[i]
     h = tb - ta
 
-    def crossed(y: np.ndarray) -> bool:
+    def g(y: np.ndarray) -> float:
+        """Event function, > 0 before the event and <= 0 after it."""
         if kind == "impact":
-            return s.side * y[s.z_index] <= 0
-        return s.side * float(np.array(system.acc_free(y, pv, qv)).reshape(-1)[i]) > 0
+            return float(s.side * y[s.z_index])
+        return -float(s.side * system.acc_free(y, pv, qv).full().reshape(-1)[i])
 
-    lo, hi, x_hi = 0.0, 1.0, None
+    # Illinois (modified regula falsi) on τ ∈ (0, 1]: superlinear on the smooth event function,
+    # bracketing kept, so it never leaves the interval; stops at 1e-10 s.
+    lo, hi = 0.0, 1.0
+    g_lo = g(xa)
+    x_hi = integ.run_safe(xa, pq, rest, h, stats)
+    g_hi = g(x_hi)
+    if g_lo <= 0:           # already at the event at the start of the interval
+        hi, x_hi = 0.0, xa.copy()
+    side = 0
     for _ in range(60):
-        if (hi - lo) * h < 1e-10:
+        if (hi - lo) * h < 1e-10 or g_lo <= 0:
             break
-        mid = 0.5 * (lo + hi)
-        y = integ.run_safe(xa, pq, rest, mid * h, stats)
-        if crossed(y):
-            hi, x_hi = mid, y
+        tau = hi - g_hi * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
+        if not lo < tau < hi:
+            tau = 0.5 * (lo + hi)
+        y = integ.run_safe(xa, pq, rest, tau * h, stats)
+        gy = g(y)
+        if gy <= 0:
+            hi, g_hi, x_hi = tau, gy, y
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
         else:
-            lo = mid
-    if x_hi is None:
-        x_hi = integ.run_safe(xa, pq, rest, h, stats)
+            lo, g_lo = tau, gy
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
     te = ta + hi * h
     xe = x_hi.copy()
     new = rest.copy()
@@ -847,7 +898,7 @@ def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, 
         v_imp = float(xe[s.v_index])
         xe[s.z_index] = 0.0
         xe[s.v_index] = 0.0
-        a = s.side * float(np.array(system.acc_free(xe, pv, qv)).reshape(-1)[i])
+        a = s.side * float(system.acc_free(xe, pv, qv).full().reshape(-1)[i])
         new[i] = 1.0 if a <= 0 else 0.0
         stats["impacts"].append({"body": s.name, "t_s": te, "v_z_m_s": v_imp,
                                  "rests": bool(new[i])})
@@ -889,12 +940,40 @@ def _locate_failure(integ: Integrator, X: np.ndarray, t: np.ndarray, k: int, n: 
 
 
 # --- results ----------------------------------------------------------------------------------
+class LazySignals(Mapping):
+    """The signals of a run as a read-only dict, evaluated (all at once, one CasADi call) on
+    first access: integrating is cheaper than evaluating ~40 output signals on every sample."""
+
+    def __init__(self, names: Sequence[str], compute: Any):
+        self._names, self._compute, self._data = list(names), compute, None
+
+    def _d(self) -> dict[str, np.ndarray]:
+        if self._data is None:
+            self._data = self._compute()
+        return self._data
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self._d()[key]
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._names
+
+    def copy(self) -> dict[str, np.ndarray]:
+        return dict(self._d())
+
+
 @dataclass
 class SimResult:
     """A simulation: time, named signals (CSV column names with units), energies, statistics."""
 
     t: np.ndarray
-    signals: dict[str, np.ndarray]
+    signals: Mapping[str, np.ndarray]     # dict-like, column name -> values (lazy)
     energies: dict[str, float]
     stats: dict[str, Any]
     scenario: Scenario
@@ -962,8 +1041,12 @@ def result_from_states(system: System, sc: Scenario, t: np.ndarray, X: np.ndarra
     R = stats.get("rest")
     if R is None:
         R = np.zeros((2, X.shape[1]))
-    Y = np.array(system.signals.map(X.shape[1])(X, pv, qv, R))
-    signals = {nm: Y[i].copy() for i, nm in enumerate(system.signal_names)}
+
+    def compute() -> dict[str, np.ndarray]:
+        Y = system.signals(X, pv, qv, R).full()       # a wide call evaluates all samples
+        return {nm: Y[i].copy() for i, nm in enumerate(system.signal_names)}
+
+    signals = LazySignals(system.signal_names, compute)
     energies = {nm: float(X[i, -1]) for nm, i in zip(system.energy_names, system.energy_index)}
     states = {nm: X[i].copy() for i, nm in enumerate(system.x_names)}
     stats = {k: v for k, v in stats.items() if k != "rest"}
@@ -1152,8 +1235,7 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                              "segments": 0, "threads": threads, "serial_segments": 0}
     per_sample: list[dict[str, Any]] = [{"n_steps": 0, "n_rhs_evals": 0, "impacts": [],
                                          "liftoffs": [], "segments": 0} for _ in range(N)]
-    seg = 200
-    windows = [(k, min(n, k + seg)) for k in range(0, n, seg)]
+    windows = [(k, min(n, k + SEGMENT)) for k in range(0, n, SEGMENT)]
     chunks = [(a, min(N, a + chunk)) for a in range(0, N, chunk)]
     t0 = time.perf_counter()
     maps: dict[tuple[int, int], ca.Function] = {}
@@ -1168,10 +1250,8 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                 P = np.hstack([PV[a:b], QV[a:b], rests[a:b], np.full((m, 1), t[last] - t[k])])
                 try:
                     # outputs of the mapped samples are concatenated: (nx, m * (last - k))
-                    Y = np.array(maps[key](x0=X[a:b, :, k].T, p=P.T)["xf"])
+                    Y = _fast_call(maps[key], {0: X[a:b, :, k].T, 2: P.T}, 0)
                     Y = Y.reshape(nx, m, last - k)
-                    if opts.method == "cvodes":
-                        _add_stats(stats, maps[key].stats())
                     ok = True
                 except RuntimeError:
                     ok = False
@@ -1196,9 +1276,9 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     stats["impacts"] = int(sum(len(s["impacts"]) for s in per_sample))
     stats["liftoffs"] = int(sum(len(s["liftoffs"]) for s in per_sample))
     # per-sample metrics of the key signals
-    sig_map = system.signals.map(n + 1)
     names = system.signal_names
     want = [s for s in signals if s in names]
+    sub = system.signal_subset(want).map(n + 1)
     cols: dict[str, list[float]] = {}
     for i in range(N):
         if not np.all(np.isfinite(X[i])):
@@ -1208,9 +1288,10 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
             for e in system.energy_names:
                 cols.setdefault(f"energy.{e}", []).append(math.nan)
             continue
-        Yi = np.array(sig_map(X[i], PV[i], QV[i], R[i]))
-        for s in want:
-            info = stepinfo(t, Yi[names.index(s)], reference=system.references.get(s))
+        Yi = _fast_call(sub, {0: X[i], 1: np.tile(PV[i], (n + 1, 1)).T,
+                              2: np.tile(QV[i], (n + 1, 1)).T, 3: R[i]})
+        for j, s in enumerate(want):
+            info = stepinfo(t, Yi[j], reference=system.references.get(s))
             for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
                 cols.setdefault(f"{s}.{mk}", []).append(info[mk])
         for e, j in zip(system.energy_names, system.energy_index):
