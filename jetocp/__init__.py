@@ -8,6 +8,7 @@ from .errors import InputError, JetocpError, ParameterError, SolverError
 from .models import ModelSet, models
 from .params import AUV, Conventions, Environment, Hydraulics, Jetpack, Parameters, default, preset, thesis
 from .scenario import Scenario, load_scenario
+from .ocp import CodesignSpec, OCPResult, OCPSpec, TrajectoryProblem, Transcription, optimise
 from .sizing import CHAPTER5, QUANTITIES, Constraint, Grid, SizingResult, SweepResult, size, sweep
 from .steady import StateSpace, cruise_point, hover_mdot, hover_point, takeoff_mdot, trim_cruise, trim_hover
 
@@ -17,5 +18,6 @@ __all__ = [
     "preset", "thesis", "models", "ModelSet", "InputError", "JetocpError", "ParameterError",
     "SolverError", "Scenario", "load_scenario", "StateSpace", "cruise_point", "hover_mdot",
     "hover_point", "takeoff_mdot", "trim_cruise", "trim_hover",
+    "optimise", "OCPResult", "OCPSpec", "CodesignSpec", "TrajectoryProblem", "Transcription",
     "sweep", "size", "SweepResult", "SizingResult", "Constraint", "Grid", "CHAPTER5", "QUANTITIES",
 ]

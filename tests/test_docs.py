@@ -17,7 +17,7 @@ def test_scenario_reference_is_generated():
 
 
 MODULES = ["jetocp", "jetocp.params", "jetocp.models", "jetocp.steady", "jetocp.scenario",
-           "jetocp.output", "jetocp.errors", "jetocp.sizing"]
+           "jetocp.output", "jetocp.errors", "jetocp.sizing", "jetocp.ocp"]
 
 
 @pytest.mark.parametrize("modname", MODULES)
