@@ -545,8 +545,8 @@ class OCPResult:
     def plot(self, path: str | None = None, others: Sequence[tuple[str, Any]] = ()) -> Any:
         """Altitude, flow and pump power vs time (plus optional (label, SimResult-like) overlays
         with ``.t`` and ``.signals['z_m','mdot_kg_s','pump_power_W']``)."""
-        import matplotlib
-        matplotlib.use("Agg")
+        # No matplotlib.use() here: a notebook keeps its inline backend, and a headless run
+        # falls back to Agg by itself.
         import matplotlib.pyplot as plt
         extra = []          # 2D/3D: horizontal speed and the vectoring angles (degrees)
         if "v_x" in self.states:
