@@ -24,7 +24,7 @@ from .errors import InputError
 from .params import Parameters, preset as _preset
 
 __all__ = ["Scenario", "load_scenario", "check_keys", "get_number", "scenario_dirs",
-           "bundled_scenarios", "KINDS"]
+           "bundled_scenarios", "find_scenario", "KINDS"]
 
 KINDS = ("simulate", "sweep", "size", "optimise", "batch")
 _TOP_KEYS = {"kind", "description", "preset", "params"}
@@ -167,3 +167,15 @@ def bundled_scenarios() -> list[Path]:
         for p in sorted(d.glob("*.toml")):
             seen.setdefault(p.name, p)
     return sorted(seen.values(), key=lambda p: p.name)
+
+
+def find_scenario(name: str | Path) -> Path:
+    """A scenario file: an existing path, or the name of a bundled one (with or without .toml)."""
+    p = Path(name)
+    if p.is_file():
+        return p
+    if len(p.parts) == 1 and p.suffix in ("", ".toml"):
+        for q in bundled_scenarios():
+            if q.stem == p.stem:
+                return q
+    raise InputError(f"scenario '{name}': not found (see `jetocp list`)")

@@ -12,7 +12,7 @@ from ..cli import add_set_option
 from ..errors import InputError
 from ..output import to_jsonable
 from ..params import SECTIONS, field_specs, preset
-from ..scenario import bundled_scenarios, load_toml
+from ..scenario import find_scenario, load_toml
 
 # scenario kind -> the command module that runs it (and may resolve its tables' defaults)
 KIND_MODULE = {"simulate": "run", "batch": "batch", "sweep": "sweep", "size": "size",
@@ -27,17 +27,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of TOML-like text")
     add_set_option(p)
     p.set_defaults(func=run)
-
-
-def resolve_path(name: str) -> Path:
-    """A scenario path, or a bundled scenario's name (with or without .toml)."""
-    p = Path(name)
-    if p.is_file():
-        return p
-    for q in bundled_scenarios():
-        if q.stem == p.stem and (p.suffix in ("", ".toml")) and len(p.parts) == 1:
-            return q
-    raise InputError(f"scenario '{name}': not found (see `jetocp list`)")
 
 
 def resolved(path: Path, overrides: list[str]) -> dict[str, Any]:
@@ -64,7 +53,7 @@ def resolved(path: Path, overrides: list[str]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    path = resolve_path(args.scenario)
+    path = find_scenario(args.scenario)
     r = resolved(path, args.overrides)
     base = preset(r["preset"])
     params = r["params"]
