@@ -1011,7 +1011,21 @@ class SimResult:
             "metrics": self.metrics(), "energies_J": dict(self.energies),
             "actuator_limits": {k: list(v) for k, v in self.limits.items()},
             "solver": {k: v for k, v in self.stats.items()},
+            **({"tracking": self.tracking()} if "distance_m" in self.signals else {}),
         }
+
+    def tracking(self) -> dict[str, float]:
+        """Combined runs: 3D jetpack-AUV distance against the hose length, and the lag."""
+        d, L = self["distance_m"], self.scenario.params.hydraulics.L
+        lag = self["lag_xy_m"]
+        k, j = int(np.argmax(d)), int(np.argmax(lag))
+        return {"hose_length_m": L, "max_distance_m": float(d[k]), "t_max_distance_s":
+                float(self.t[k]), "min_slack_m": float(L - d[k]),
+                "hose_never_stretched": bool(np.all(d <= L)),
+                "max_horizontal_lag_m": float(lag[j]), "t_max_lag_s": float(self.t[j]),
+                "max_lag_x_m": float(np.max(np.abs(self["lag_x_m"]))),
+                "max_lag_y_m": float(np.max(np.abs(self["lag_y_m"]))),
+                "final_lag_m": float(lag[-1])}
 
     def to_csv(self, path: str | Path) -> None:
         """timeseries.csv: ``t_s`` then one column per signal (unit in the name)."""
@@ -1129,7 +1143,7 @@ def plot_result(res: SimResult, out_dir: str | Path | None = None) -> list[Path]
             ax.set_ylabel(axis_label(panel[0]) if len(panel) == 1 else
                           "[" + axis_label(panel[0]).split("[")[-1])
             ax.grid(True, alpha=0.3)
-            if len(panel) > 1 or s in res.references:
+            if len(panel) > 1 or s in res.references or spec.get("hline"):
                 ax.legend(fontsize=7)
         for ax in list(axes.flat)[len(panels):]:
             ax.set_visible(False)

@@ -38,6 +38,11 @@ def run(args: argparse.Namespace) -> int:
             k = m[key]
             print(f"  {key:16s} final {k['final']:10.4g}  max {k['max']:10.4g} at {k['t_max']:6.2f} s"
                   f"  overshoot {k['overshoot_pct']:6.2f} %  settling {k['settling_time']:6.2f} s")
+    if "distance_m" in res.signals:
+        tr = res.tracking()
+        print(f"  hose: max 3D distance {tr['max_distance_m']:.2f} m at {tr['t_max_distance_s']:.2f} s"
+              f" of L = {tr['hose_length_m']:g} m ({'never stretched' if tr['hose_never_stretched'] else 'STRETCHED'}),"
+              f" max horizontal lag {tr['max_horizontal_lag_m']:.2f} m at {tr['t_max_lag_s']:.2f} s")
     for name, e in res.energies.items():
         print(f"  {name:16s} {e / 1e3:10.1f} kJ")
     print(f"wrote {out}/timeseries.csv, summary.json and figures")
