@@ -57,6 +57,27 @@ def numpy_rhs(m_dry: float = 77.0, kappa: float = 1.1):
     return rhs
 
 
+def numpy_rhs_1d(m_dry: float, kappa: float):
+    """Run 2 working gains (P 3, I 2, D 2, N 1, clamping inactive: no saturation after t = 0)."""
+    rho, g = 1000.0, 9.81
+    A1, A2 = math.pi * 0.1 ** 2 / 4, math.pi * 0.05 ** 2 / 4
+    P, I, D, N = 3.0, 2.0, 2.0, 1.0
+    f_darcy, L, Dh = 0.02, 15.0, 0.1
+
+    def rhs(t, s):
+        z, v, xi, xf, E = s
+        e = 10.0 - z
+        d = N * (D * e - xf)
+        mdot = min(max(P * e + xi + d, 0.0), 116.0)
+        m = m_dry + kappa * rho * A1 * max(z, 0.0)
+        a = (mdot * (mdot / (rho * A2) - v) - m * g) / m
+        vjh, vh = mdot / (rho * 2 * A2), mdot / (rho * A1)
+        h = 1.2 * vjh ** 2 / (2 * g) + max(z, 0.0) + f_darcy * L / Dh * vh ** 2 / (2 * g)
+        return [v, a, I * e, d, mdot * g * h]
+
+    return rhs
+
+
 def run_scipy(method: str, m_dry: float = 77.0, kappa: float = 1.1):
     t_eval = np.linspace(0, T_END, int(round(T_END / DT)) + 1)
     return solve_ivp(numpy_rhs(m_dry, kappa), (0, T_END), np.zeros(9), method=method,
@@ -156,6 +177,36 @@ def main() -> None:
           f"{1 / t_sp_each:8.1f} runs/s (extrapolated {N} runs: {N * t_sp_each:.1f} s)")
     print(f"  throughput ratio jetocp/scipy: total {t_sp_each * N / t_batch:6.1f}x, "
           f"integration {t_sp_each * N / t_batch_int:6.1f}x")
+    batch_1d(N, n_sp, best_m)
+
+
+def batch_1d(N: int, n_sp: int, method: str) -> None:
+    """The bundled Monte Carlo (1D working take-off, m_dry 60-110, kappa 1.05-1.2): no set
+    touches the water again, so the mapped call does all the work."""
+    scen = SCENARIO.parent / "model2_pid_altitude_1d_working.toml"
+    ov = [f"simulation.rtol={TOL}", f"simulation.atol={TOL}", "simulation.dt=0.01"]
+    rng = np.random.default_rng(1)
+    md, ka = rng.uniform(60, 110, N), rng.uniform(1.05, 1.2, N)
+    t0 = time.perf_counter()
+    b = simulate_batch(scen, {"jetpack.m_dry": md, "jetpack.kappa": ka}, ov)
+    t_total = time.perf_counter() - t0
+    t_int = b.stats["wall_time_s"]
+    t_eval = np.linspace(0, 60.0, 6001)
+    t0 = time.perf_counter()
+    for i in range(n_sp):
+        sol = solve_ivp(numpy_rhs_1d(md[i], ka[i]), (0, 60.0), np.zeros(5), method=method,
+                        t_eval=t_eval, rtol=TOL, atol=TOL)
+        assert abs(np.max(sol.y[0]) - b.metrics["z_m.max"][i]) < 1e-4
+        assert abs(sol.y[4, -1] / b.metrics["energy.pump_hydraulic_J"][i] - 1) < 1e-5
+    t_sp = (time.perf_counter() - t0) / n_sp
+    print(f"\nbatch of {N} 1D take-offs (scenarios/batch_montecarlo_mass_kappa.toml set-up, "
+          f"dt 0.01 s, 60 s; {b.stats['serial_segments']} serial segments):")
+    print(f"  jetocp integration {t_int:6.2f} s = {N / t_int:7.1f} runs/s; incl. metrics "
+          f"{t_total:6.2f} s = {N / t_total:7.1f} runs/s")
+    print(f"  scipy {method} loop ({n_sp} sets measured, agreement 1e-4 m checked): "
+          f"{t_sp * 1e3:.1f} ms/run = {1 / t_sp:7.1f} runs/s")
+    print(f"  throughput ratio jetocp/scipy: integration {t_sp * N / t_int:6.1f}x, "
+          f"incl. metrics {t_sp * N / t_total:6.1f}x")
 
 
 if __name__ == "__main__":
