@@ -264,14 +264,15 @@ class Grid:
                 raise InputError(f"grid {name}: diameters must be strictly increasing")
             object.__setattr__(self, name, a)
         z = self.altitude_m
-        if isinstance(z, bool) or not isinstance(z, (int, float)) or not math.isfinite(z) or z <= 0:
-            raise InputError(f"grid altitude_m = {z!r}: expected a hover altitude > 0 m (the "
-                             f"weight ratio divides by the lifted water)")
-        object.__setattr__(self, "altitude_m", float(z))
-        cz = tuple(float(v) for v in (self.check_altitudes_m or (z,)))
+        if isinstance(z, bool) or not isinstance(z, (int, float)) or not math.isfinite(z) or z < 0:
+            raise InputError(f"grid altitude_m = {z!r}: expected a finite hover altitude >= 0 m")
+        # z = 0 is the take-off point on the surface: no water is lifted, so the weight ratio
+        # is +inf there (any 'min' on it is met, any 'max' violated)
+        object.__setattr__(self, "altitude_m", float(z) + 0.0)   # -0.0 -> 0.0
+        cz = tuple(float(v) + 0.0 for v in (self.check_altitudes_m or (z,)))
         for v in cz:
-            if not math.isfinite(v) or v <= 0:
-                raise InputError(f"grid check altitude {v!r}: expected > 0 m")
+            if not math.isfinite(v) or v < 0:
+                raise InputError(f"grid check altitude {v!r}: expected a finite altitude >= 0 m")
         object.__setattr__(self, "check_altitudes_m", tuple(sorted(set(cz))))
         if self.D1.size * self.D2.size > 50_000_000:
             raise InputError(f"grid {self.D1.size} × {self.D2.size}: more than 5e7 points")
@@ -307,7 +308,13 @@ def _axis(spec: Mapping[str, Any], name: str, where: str, default: np.ndarray) -
             raise InputError(f"{where}.{name} = {v!r}: expected a list of diameters in m")
         if len(v) == 0:
             raise InputError(f"{where}.{name} = []: empty grid")
-        return np.asarray(v, dtype=float)
+        a = np.asarray(v, dtype=float)
+        if not np.all(np.isfinite(a)) or np.any(a <= 0):
+            raise InputError(f"{where}.{name} = {v!r}: diameters must be finite and > 0 m")
+        if a.size > 1 and np.any(np.diff(a) <= 0):
+            raise InputError(f"{where}.{name} = {v!r}: diameters must be strictly increasing "
+                             f"(a descending or repeated list is an inverted grid: sort it)")
+        return a
     for k in (f"{name}_min", f"{name}_max"):
         if k not in spec:
             raise InputError(f"{where}: missing '{k}' (or give the list {name} = [...])")
@@ -368,23 +375,23 @@ def _altitudes(spec: Mapping[str, Any], where: str) -> tuple[tuple[float, ...], 
         if "n_altitudes" in spec:
             raise InputError(f"{where}.n_altitudes needs altitude_range_m = [z_min, z_max]")
         z = _num(spec, "altitude_m", where) if "altitude_m" in spec else 10.0
-        if z <= 0:
-            raise InputError(f"{where}.altitude_m = {z!r}: expected a hover altitude > 0 m")
+        if z < 0:
+            raise InputError(f"{where}.altitude_m = {z!r}: expected a hover altitude >= 0 m")
         return (z,), z
     if (not isinstance(rng, (list, tuple)) or len(rng) != 2 or any(
             isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
             for x in rng)):
         raise InputError(f"{where}.altitude_range_m = {rng!r}: expected [z_min, z_max] in m")
     lo, hi = float(rng[0]), float(rng[1])
-    if lo <= 0 or hi < lo:
-        raise InputError(f"{where}.altitude_range_m = {rng!r}: expected 0 < z_min <= z_max")
+    if lo < 0 or hi < lo:
+        raise InputError(f"{where}.altitude_range_m = {rng!r}: expected 0 <= z_min <= z_max")
     n = spec.get("n_altitudes", 5)
     if isinstance(n, bool) or not isinstance(n, int) or n < 2 or n > 200:
         raise InputError(f"{where}.n_altitudes = {n!r}: expected an integer in [2, 200]")
     zs = tuple(np.linspace(lo, hi, n)) if hi > lo else (lo,)
     z = _num(spec, "altitude_m", where) if "altitude_m" in spec else hi
-    if z <= 0:
-        raise InputError(f"{where}.altitude_m = {z!r}: expected a hover altitude > 0 m")
+    if z < 0:
+        raise InputError(f"{where}.altitude_m = {z!r}: expected a hover altitude >= 0 m")
     return tuple(zs) + (z,), z
 
 
@@ -628,22 +635,26 @@ class SweepResult:
         cols = self.columns()
         names = list(cols)
         n = cols["D1_m"].size
-        num = np.column_stack([cols[k] for k in names[:-2]])
+        numeric = [cols[k] for k in names[:-2]]
         bar = Progress(n, "writing grid.csv") if progress else None
-        with open(path, "w", encoding="utf-8", newline="") as fh:
-            fh.write(",".join(names) + "\n")
-            step = 50_000
-            for s in range(0, n, step):
-                if bar is not None:
-                    bar.update(min(step, n - s))
-                block = num[s:s + step]
-                feas = cols["feasible"][s:s + step]
-                viol = cols["violated"][s:s + step]
-                lines = [",".join(repr(float(x)) for x in row) + f",{bool(f)},{v}"
-                         for row, f, v in zip(block, feas, viol)]
-                fh.write("\n".join(lines) + "\n")
-        if bar is not None:
-            bar.close()
+        try:
+            with open(path, "w", encoding="utf-8", newline="") as fh:
+                fh.write(",".join(names) + "\n")
+                step = 50_000
+                for s in range(0, n, step):
+                    if bar is not None:
+                        bar.update(min(step, n - s))
+                    # block by block: no full N × 23 copy of a large grid in memory
+                    block = np.column_stack([c[s:s + step] for c in numeric]).tolist()
+                    feas = cols["feasible"][s:s + step]
+                    viol = cols["violated"][s:s + step]
+                    lines = [",".join(map(repr, row)) + f",{bool(f)},{v}"
+                             for row, f, v in zip(block, feas, viol)]
+                    fh.write("\n".join(lines) + "\n")
+        finally:
+            # an interrupt mid-file still ends the progress line
+            if bar is not None:
+                bar.close()
         return path
 
     def summary(self) -> dict[str, Any]:
@@ -712,17 +723,26 @@ class SweepResult:
                          self.constraints, progress=False, tol=self.tol)
         out: list[Any] = []
         X, Y = np.meshgrid(view.D1 * 1e3, view.D2 * 1e3, indexing="ij")
-        worst = np.max(np.stack(list(view.margins.values())), axis=0) if view.margins else \
+        # infinite margins (the weight ratio at z = 0) are clipped so contours stay drawable
+        margins = {k: np.nan_to_num(m, nan=1e6, posinf=1e6, neginf=-1e6)
+                   for k, m in view.margins.items()}
+        worst = np.max(np.stack(list(margins.values())), axis=0) if margins else \
             np.full(view.grid.shape, -1.0)
         can_contour = min(view.grid.shape) >= 2
         none_ok = not self.feasible.any()
         for q in qs:
             unit, desc, ref = QUANTITIES[q]
             fig, ax = plt.subplots(figsize=(7.2, 5.4))
-            Z = view.data[q]
+            Z = np.ma.masked_invalid(view.data[q])
+            if Z.mask.all():
+                # e.g. the weight ratio at z = 0: no water is lifted, the ratio is +inf
+                ax.text(0.5, 0.5, f"{q} is not finite anywhere on this grid\n"
+                        f"({'+inf: no water lifted at z = 0 m' if q == 'weight_ratio' else 'NaN'})",
+                        transform=ax.transAxes, ha="center", va="center", fontsize=10)
             if can_contour:
-                cf = ax.contourf(X, Y, Z, levels=20, cmap="viridis")
-                fig.colorbar(cf, ax=ax, label=f"{q} [{unit}]")
+                if not Z.mask.all():
+                    cf = ax.contourf(X, Y, Z, levels=20, cmap="viridis")
+                    fig.colorbar(cf, ax=ax, label=f"{q} [{unit}]")
                 if (worst > view.tol).any():
                     top = max(float(np.nanmax(worst)), view.tol) * 2 + 1
                     with plt.rc_context({"hatch.color": "0.15", "hatch.linewidth": 0.6}):
@@ -733,7 +753,7 @@ class SweepResult:
                                    linewidths=2.0)
                         ax.plot([], [], "-", color="lime", lw=2, label="feasible set boundary")
                 for c in view.constraints:
-                    m = view.margins[c.name]
+                    m = margins[c.name]
                     if np.nanmin(m) < 0 < np.nanmax(m):
                         cs = ax.contour(X, Y, m, levels=[0.0], colors="w", linewidths=1.4,
                                         linestyles="--")
@@ -743,8 +763,15 @@ class SweepResult:
                         label="grid points") if self.grid.D1.size * self.grid.D2.size <= 5000 \
                     else None
             else:
-                sc = ax.scatter(X.reshape(-1), Y.reshape(-1), c=Z.reshape(-1), cmap="viridis")
-                fig.colorbar(sc, ax=ax, label=f"{q} [{unit}]")
+                # a single point or a 1 × N line: no area to contour; infeasible points crossed
+                sc = ax.scatter(X.reshape(-1), Y.reshape(-1), c=Z.reshape(-1), cmap="viridis",
+                                s=36)
+                if not Z.mask.all():
+                    fig.colorbar(sc, ax=ax, label=f"{q} [{unit}]")
+                bad = (worst > view.tol).reshape(-1)
+                if bad.any():
+                    ax.plot(X.reshape(-1)[bad], Y.reshape(-1)[bad], "x", color="k", ms=8,
+                            label="infeasible point")
             ax.plot(THESIS_CHOICE[0] * 1e3, THESIS_CHOICE[1] * 1e3, "o", mfc="none", mec="r",
                     ms=10, mew=2, label="dissertation (100, 50) mm")
             if optimum is not None:
@@ -816,7 +843,8 @@ def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
         for k, z in enumerate(g.altitudes):
             q, how = _eval_points(params, D1.reshape(-1), D2.reshape(-1), z, compile, bar)
             if k == 0:
-                data = {name: q[:, i].reshape(g.shape).copy() for name, i in _QINDEX.items()}
+                # views into q (no second copy of a large grid); q is fresh per altitude
+                data = {name: q[:, i].reshape(g.shape) for name, i in _QINDEX.items()}
             if z in g.check_altitudes_m:
                 for c in cs:
                     for m in c.margins(q[:, _QINDEX[c.quantity]]):
@@ -1060,10 +1088,17 @@ class _NLP:
             k = 0
             for c in cs:
                 q = qz[z][_QINDEX[c.quantity]]
+                # at z = 0 no water is lifted: the weight ratio m/water is +inf and has no
+                # derivative; use its reciprocal water/m there (the same sign of the margin)
+                inv = (qz[z][_QINDEX["hose_water_mass_kg"]] / qz[z][_QINDEX["total_mass_kg"]]
+                       if c.quantity == "weight_ratio" and z == 0 else None)
                 for side in (("max",) if c.max is not None else ()) + \
                         (("min",) if c.min is not None else ()):
                     # normalised with the (parametric) limit: q/lim - 1 or 1 - q/lim
-                    g_list.append(q / lim[k] - 1 if side == "max" else 1 - q / lim[k])
+                    if inv is not None:
+                        g_list.append(1 - lim[k] * inv if side == "max" else lim[k] * inv - 1)
+                    else:
+                        g_list.append(q / lim[k] - 1 if side == "max" else 1 - q / lim[k])
                     self.g_info.append((c.name, side, z, k))
                     k += 1
         # the nozzle is fed by the hose: D2 < D1 (Parameters' own rule), always hard
@@ -1183,9 +1218,8 @@ def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     g = grid_from_spec(grid)
     cs = constraints_from_spec(constraints)
     opts = nlp_from_spec(nlp, g)
-    if not cs:
-        raise InputError("[constraints]: no constraint left; the minimum pump power is then at "
-                         "the bounds, nothing to size")
+    # no constraint at all is a legitimate problem: the box bounds and D2 < D1 keep it bounded
+    # (the minimum then sits on the bounds and is reported as such)
     # a coarse sweep over the box for the initial guess (every variable beyond D1/D2 at its
     # current value, clipped to its bounds)
     base = params
@@ -1225,7 +1259,7 @@ def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     x = sol["x"]
     pr = _params_at(base, opts, x)
     margins = _margins_at(pr, cs, x[0], x[1], g.check_altitudes_m)
-    worst = max(margins.values())
+    worst = max(margins.values(), default=-math.inf)
     if worst > 1e-6:
         raise SolverError(f"IPOPT reported {sol['status']} but the design violates "
                           f"{max(margins, key=margins.get)} by {100 * worst:.3g} % when "
@@ -1295,7 +1329,10 @@ def _active(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: float
         lo, hi = opts.bounds[v]
         x = float(sol["x"][i])
         if abs(lam) > 1e-9 and (abs(x - lo) < 1e-7 * max(1, lo) or abs(x - hi) < 1e-7 * max(1, hi)):
-            out.append({"name": f"{v}_{'lower' if abs(x - lo) <= abs(x - hi) else 'upper'}_bound",
+            # lower == upper: the variable is fixed, neither side is "the" active one
+            side = "fixed" if hi - lo <= 1e-12 * max(1, abs(hi)) else \
+                ("lower_bound" if abs(x - lo) <= abs(x - hi) else "upper_bound")
+            out.append({"name": f"{v}_{side}",
                         "side": "bound", "value": x, "multiplier": lam,
                         "meaning": f"d({opts.objective})/d({v} bound) [{_VAR_UNITS[v]}^-1]"})
     return out

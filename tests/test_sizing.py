@@ -273,7 +273,8 @@ def test_non_convergence_is_an_error():
     (dict(grid={"D1": [0.1, 0.09]}), ["increasing"]),
     (dict(grid={"D2_min": 0.03, "D2_max": 0.08, "D2_step": -0.01}), ["step", "> 0"]),
     (dict(grid={"D2_min": -0.03, "D2_max": 0.08, "D2_step": 0.01}), ["> 0"]),
-    (dict(grid={"altitude_m": 0}), ["altitude"]),
+    (dict(grid={"altitude_m": -1}), ["altitude", ">= 0"]),
+    (dict(grid={"altitude_range_m": [-1, 2]}), ["altitude_range_m"]),
     (dict(grid={"altitude_range_m": [10, 2]}), ["altitude_range_m"]),
     (dict(grid={"D3_min": 1}), ["D3_min", "unknown"]),
 ])

@@ -13,7 +13,7 @@ import argparse
 from pathlib import Path
 
 from ..cli import add_set_option
-from .sweep import load
+from .sweep import load, resolved_tables  # noqa: F401  (resolved_tables: `jetocp show`)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -70,22 +70,55 @@ def split_overrides(overrides: list[str] | None) -> tuple[list[str], dict[str, A
     return params, tabs
 
 
+#: A ``--set grid.<key>`` replaces the file's way of giving that axis: the keys it excludes.
+_AXIS_CONFLICTS = {"": ("_min", "_max", "_step", "_n"), "_n": ("", "_step"),
+                   "_step": ("", "_n"), "_min": ("",), "_max": ("",)}
+
+
+def _set_grid(tab: dict[str, Any], kv: dict[str, Any]) -> None:
+    """Apply ``--set grid.*`` items: ``grid.D1_n=400`` on a file that gives ``D1_step`` replaces
+    the step (and ``grid.D1=[...]`` replaces a min/max/step range), instead of failing with
+    "give either ... not both"."""
+    for k, v in kv.items():
+        for axis in ("D1", "D2"):
+            if k.startswith(axis) and k[len(axis):] in _AXIS_CONFLICTS:
+                for suffix in _AXIS_CONFLICTS[k[len(axis):]]:
+                    if axis + suffix not in kv:
+                        tab.pop(axis + suffix, None)
+        tab[k] = v
+
+
 def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
     """Scenario -> dict(scenario, grid, constraints, nlp, output)."""
     from ..scenario import load_scenario, load_toml
     from ..sizing import constraints_from_spec, grid_from_spec, nlp_from_spec
     doc = load_toml(path)
+    kind = doc.get("kind", "simulate")
+    if kind not in ("sweep", "size"):
+        # say so before complaining about the other kind's tables
+        raise InputError(f"{path}: kind = {kind!r} cannot be used by sweep/size, expected "
+                         f"'sweep' or 'size'")
     pov, tov = split_overrides(overrides)
     for t, kv in tov.items():
         tab = doc.setdefault(t, {})
         if not isinstance(tab, dict):
             raise InputError(f"{path}.{t}: expected a table")
+        if t == "grid":
+            _set_grid(tab, kv)
+            continue
         for k, v in kv.items():
             if isinstance(v, dict) and isinstance(tab.get(k), dict):
                 tab[k].update(v)
             else:
                 tab[k] = v
-    sc = load_scenario(doc, pov, expect=("sweep", "size"), tables=tables())
+    try:
+        sc = load_scenario(doc, pov, expect=("sweep", "size"), tables=tables())
+    except InputError as exc:
+        # the loader saw a dict (the file plus the --set items): name the file
+        msg = str(exc)
+        if msg.startswith("scenario"):
+            msg = f"{path}" + msg[len("scenario"):]
+        raise InputError(msg) from None
     sc.path = Path(path)
     where = str(path)
     grid = grid_from_spec(sc.tables.get("grid"), f"{where} [grid]")
@@ -134,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
             (tmp / "figures").mkdir()
             res.plot(tmp / "figures", cfg["figures"], formats=cfg["formats"], optimum=optimum,
                      optimum_label=label)
-    print_summary(summary, out)
+    print_summary(summary, out, figures=not args.no_figures and bool(cfg["figures"]))
     return 0
 
 
@@ -157,7 +190,7 @@ def _optimum(params: Any, cfg: dict[str, Any], summary: dict[str, Any]
     return (r.design["D1"], r.design["D2"]), label
 
 
-def print_summary(s: dict[str, Any], out: Path) -> None:
+def print_summary(s: dict[str, Any], out: Path, figures: bool = True) -> None:
     g = s["grid"]
     print(f"jetocp sweep: {s['scenario']} ({s['preset']} preset), {g['shape'][0]} × "
           f"{g['shape'][1]} grid at {g['altitude_m']:g} m, {s['evaluator']}, "
@@ -173,4 +206,39 @@ def print_summary(s: dict[str, Any], out: Path) -> None:
           f" -> {verdict}")
     if "nlp" in s:
         print(f"  NLP over the box: {s['nlp']['message']}")
-    print(f"  wrote {out}/grid.csv, summary.json, figures/")
+    print(f"  wrote {out}/grid.csv, summary.json" + (", figures/" if figures else ""))
+
+
+def resolved_tables(path: str | Path, overrides: list[str] | None = None
+                    ) -> tuple[Any, dict[str, Any]]:
+    """For ``jetocp show``: the parameters and every sizing table with its defaults filled in
+    and the ``--set`` items (parameters and tables) applied, exactly as sweep/size run them."""
+    cfg = load(str(path), overrides)
+    g, opts = cfg["grid"], cfg["nlp"]
+    raw = dict(cfg["scenario"].tables.get("grid", {}))
+    grid: dict[str, Any] = {}
+    for axis, (lo, hi) in (("D1", (0.08, 0.15)), ("D2", (0.03, 0.08))):
+        keys = [k for k in raw if k == axis or (k.startswith(axis + "_"))]
+        if keys:  # the file's own form of the axis (after --set), valid as it stands
+            grid.update({k: raw[k] for k in keys})
+        else:     # Appendix B's default
+            grid.update({f"{axis}_min": lo, f"{axis}_max": hi, f"{axis}_step": 0.01})
+    grid["altitude_m"] = g.altitude_m
+    for k in ("altitude_range_m", "n_altitudes"):
+        if k in raw:
+            grid[k] = raw[k]
+    cons = {"defaults": "none"}
+    for c in cfg["constraints"]:
+        d = {k: v for k, v in c.to_dict().items() if k not in ("name", "unit")}
+        cons[c.name] = d
+    nlp = {"variables": list(opts.variables), "objective": opts.objective,
+           "aggregate": opts.aggregate, "check_grid_n": opts.check_grid_n,
+           "max_iter": opts.max_iter, "tol": opts.tol, "sensitivities": opts.sensitivities}
+    units = {"D1": "_m", "D2": "_m", "L": "_m", "n_nozzles": ""}
+    for v, (lo, hi) in opts.bounds.items():
+        nlp[f"{v}_bounds{units[v]}"] = [lo, hi]
+    for v, (lo, hi) in opts.wide_box.items():
+        nlp[f"wide_box_{v}_m"] = [lo, hi]
+    return cfg["scenario"].params, {"grid": grid, "constraints": cons, "nlp": nlp,
+                                    "output": {"figures": cfg["figures"],
+                                               "formats": cfg["formats"]}}
