@@ -420,7 +420,11 @@ def build_system(sc: Scenario) -> System:
                 sig["drag_N"] = FD[0]
             elif len(vnames) == 3:
                 sig["drag_x_N"], sig["drag_y_N"] = FD[0], FD[1]
-                sig["drag_N"] = ca.sqrt(FD[0] ** 2 + FD[1] ** 2)
+                sig["drag_N"] = sig["drag_xy_N"] = ca.sqrt(FD[0] ** 2 + FD[1] ** 2)
+                # x-y components of Table 6.6 (Eq 6.13)
+                sig["thrust_xy_N"] = ca.sqrt(Fj[0] ** 2 + Fj[1] ** 2)
+                sig["a_xy_m_s2"] = ca.sqrt(acc[0] ** 2 + acc[1] ** 2 + SPEED_EPS ** 2)
+                sig["net_force_xy_N"] = m * sig["a_xy_m_s2"]
             sig["mass_kg"] = m
             sig["weight_N"] = m * g
             sig["thrust_to_weight"] = out["F_T"] / (m * g)
@@ -464,6 +468,11 @@ def build_system(sc: Scenario) -> System:
                 sig[_col(f"auv_drag_{ax}", "N")] = Fp[i] + other - am * acc[i]
             if "y" in axes:
                 sig["auv_drag_xy_N"] = ca.sqrt(sig["auv_drag_x_N"] ** 2 + sig["auv_drag_y_N"] ** 2)
+                sig["auv_a_xy_m_s2"] = ca.sqrt(acc[0] ** 2 + acc[1] ** 2 + SPEED_EPS ** 2)
+                sig["auv_net_force_xy_N"] = am * sig["auv_a_xy_m_s2"]
+            if len(axes) > 1:
+                sig["auv_a_abs_m_s2"] = ca.norm_2(acc)
+                sig["auv_net_force_N"] = am * sig["auv_a_abs_m_s2"]
             sig["auv_thrust_N"] = out["F_prop"]
             sig["auv_buoyancy_N"] = FB
             sig["auv_weight_N"] = W
