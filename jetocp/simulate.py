@@ -185,6 +185,7 @@ def _located(exc: InputError, path: Path | None) -> InputError:
         key = m.group(1).split(".")[-1].split("[")[0]
         for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
             if re.match(rf'\s*"?{re.escape(key)}"?\s*=', line) or \
+                    re.match(rf'\s*\[+[^\]]*\b{re.escape(key)}\s*\]', line) or \
                     re.search(rf'=\s*"{re.escape(m.group(1))}"', line):
                 msg += f" (line {i})"
                 break
