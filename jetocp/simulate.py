@@ -25,11 +25,11 @@ A scenario (``kind = "simulate"``) describes one or two bodies and what drives e
     title = "Figure 6.3"
     signals = ["z_m", "v_z_m_s"]
 
-The water surface: the jetpack RHS holds the pack on the surface while thrust < weight
-(models.py); an impact (falling onto z = 0) is a state reset done here: the run is integrated
-in segments, the impact instant is located by bisection on the integrator and v_z is set to 0.
-The AUV hull floats: it cannot rise above z = 0 (same treatment, mirrored), see
-:func:`_float_at_surface`.
+The water surface is a mode of the ODE, per body: flying (free-flight RHS) or resting (z and
+v_z held while the net force points into the water; the AUV hull floats, the jetpack sits on the
+water). Impacts (reset v_z = 0) and lift-offs (free heave acceleration turning away from the
+surface: thrust > weight) are located exactly by regula falsi on the integrator, see
+:func:`integrate` and docs/simulation.md.
 """
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from .control import Blocks, PIDTerms, pid, signal_block
+from .control import Blocks, pid, signal_block
 from .errors import InputError, SolverError
 from .metrics import stepinfo
 from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, models
@@ -88,7 +88,6 @@ def _chunk(m: int) -> int:
     (building a CVODES object per odd remainder would dominate batches with surface events)."""
     return next(c for c in _CHUNKS if c <= m)
 ANGLE_INPUTS = {"alpha", "psi", "delta_r", "delta_d"}
-_UNIT_SUFFIX = {"m": "m", "m/s": "m_s", "kg/s": "kg_s", "rad": "deg"}
 
 
 def _pidx(name: str) -> int:
@@ -325,13 +324,11 @@ def build_system(sc: Scenario) -> System:
             names[f"{b}.{s}"] = e
     # 2) inputs
     sig: dict[str, Any] = {}
-    units: dict[str, str] = {}
     refs: dict[str, float] = {}
     limits: dict[str, tuple[Any, Any]] = {}
     xdots: dict[str, Any] = {}
     energies: list[tuple[str, Any]] = []
     surfaces_spec: list[tuple[str, int, int, int]] = []
-    free_acc: list[Any] = []
     modes = ca.SX.sym("rest", 2)      # 1 = body resting on the surface (jetpack, AUV)
     for b in bodies:
         tb = sc.tables[b]
@@ -740,7 +737,6 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
     qv = system.q_values if q_values is None else np.asarray(q_values, float)
     if x0 is None:
         x0 = np.array(system.x0_fun(pv, qv)).reshape(-1)
-    pq = np.concatenate([pv, qv])
     n = int(round(t_end / dt))
     if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
         raise InputError(f"[simulation] t_end = {t_end:g} s is not a multiple of dt = {dt:g} s")

@@ -14,12 +14,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Callable
 
 import numpy as np
 
 from . import steady
-from .errors import SolverError
 from .metrics import stepinfo
 from .params import Parameters
 from .scenario import scenario_dirs
