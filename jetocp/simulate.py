@@ -150,6 +150,13 @@ def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
         doc, path = copy.deepcopy(dict(source)), None
     else:
         doc, path = load_toml(source), Path(source)
+    kind = doc.get("kind", "simulate")
+    if kind != "simulate":
+        cmd = {"batch": "batch", "sweep": "sweep", "size": "size", "optimise": "optimise"}.get(
+            str(kind))
+        raise InputError(f"{path or 'scenario'}: kind = {kind!r} is not a simulation"
+                         + (f"; run it with `jetocp {cmd}`" if cmd else
+                            " (expected kind = 'simulate')"))
     pov, dov = _split_overrides(overrides)
     for k, v in dov:
         top = k.split(".")[0]

@@ -160,3 +160,17 @@ def test_batch_equals_serial_including_surface_events():
         assert b.metrics["z_m.max"][i] == pytest.approx(m["max"], rel=1e-7)   # segmentation differs
         assert b.metrics["energy.pump_hydraulic_J"][i] == pytest.approx(
             r.energies["pump_hydraulic_J"], rel=1e-7)
+
+
+@settings(max_examples=6, deadline=None)
+@given(m_dry=st.floats(60.0, 95.0), v_ref=st.floats(8.0, 16.0))
+def test_2d_closed_loop_steady_state_is_the_cruise_closed_form(m_dry, v_ref):
+    r = simulate(SC / "model4_pid_2d.toml",
+                 [f"jetpack.m_dry={m_dry}", f"jetpack.inputs.alpha.reference={v_ref}",
+                  "simulation.t_end=600", "simulation.dt=1.0", "simulation.rtol=1e-11",
+                  "simulation.atol=1e-11"])
+    mdot, alpha = steady.cruise_from_speed(r.scenario.params, 10.0, v_ref)   # Eq 3.76, 3.101
+    assert r.final("mdot_kg_s") == pytest.approx(mdot, rel=1e-6)
+    assert r.final("alpha_deg") == pytest.approx(math.degrees(alpha), rel=1e-6)
+    assert r.final("v_x_m_s") == pytest.approx(v_ref, rel=1e-6)
+    assert r["z_m"].min() >= 0.0
