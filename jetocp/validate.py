@@ -227,8 +227,8 @@ CHECKS: list[Check] = [
     Check("model2_pid_altitude_1d", "peak altitude [m]", "Fig 6.8a", 10.3, vmax("z_m")),
     Check("model2_pid_altitude_1d", "time of peak altitude [s]", "Sec 6.2.3.4", 11.0, tmax("z_m"),
           note=KICK + ". The loop does NOT diverge with the pump limit [0, 116] kg/s: it settles "
-          "at 10 m; only without the 116 kg/s limit (mdot_max = 2000) is the pack thrown to "
-          "kilometres", explained=True),
+          "at 10 m (likewise up to a 200 kg/s limit); with 300 kg/s the kick throws the pack to "
+          "35 m, with 500 kg/s to 150 m, from where it falls back onto the water", explained=True),
     Check("model2_pid_altitude_1d", "final mass flow [kg/s]", "Sec 6.2.3.3", 56.1,
           final("mdot_kg_s")),
     Check("model2_pid_altitude_1d", "final thrust [N]", "Sec 6.2.3.3", 1600.0, final("thrust_N")),
