@@ -17,7 +17,8 @@ def test_scenario_reference_is_generated():
 
 
 MODULES = ["jetocp", "jetocp.params", "jetocp.models", "jetocp.steady", "jetocp.scenario",
-           "jetocp.output", "jetocp.errors", "jetocp.sizing", "jetocp.ocp"]
+           "jetocp.output", "jetocp.errors", "jetocp.sizing", "jetocp.ocp",
+           "jetocp.simulate", "jetocp.metrics", "jetocp.control"]
 
 
 @pytest.mark.parametrize("modname", MODULES)

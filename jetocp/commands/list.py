@@ -31,5 +31,5 @@ def run(args: argparse.Namespace) -> int:
     for name, kind, pre, desc in rows:
         print(f"{name:<{w}}  {kind:<8}  {pre:<7}  {desc}")
     print(f"\n{len(rows)} scenarios in {', '.join(str(d) for d in {p.parent for p in paths})}; "
-          f"run one with `jetocp run|sweep|size|optimise scenarios/<name>.toml`")
+          f"run one with `jetocp run|batch|sweep|size|optimise scenarios/<name>.toml`; `jetocp show <name>` prints it resolved")
     return 0
