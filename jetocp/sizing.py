@@ -440,6 +440,9 @@ def point_function(conv: Conventions) -> ca.Function:
                        ["D1", "D2", "z", "p"], ["q"])
 
 
+#: Name of the built-in geometric condition D2 < D1 in margins / ``violated``.
+GEOMETRY = "geometry_D2_below_D1"
+
 _CHUNK = 65536
 _COMPILE_MIN_POINTS = 200_000
 
@@ -672,6 +675,14 @@ class SweepResult:
         choice.update(D1_m=THESIS_CHOICE[0], D2_m=THESIS_CHOICE[1],
                       violated=[k for k, v in choice_margins.items() if v > self.tol],
                       margins=choice_margins)
+        notes = []
+        z_top = max(self.grid.altitudes)
+        if self.params.hydraulics.L < z_top:
+            notes.append(f"hydraulics.L = {self.params.hydraulics.L:g} m is shorter than the "
+                         f"hover altitude {z_top:g} m: the hose could not reach the pack")
+        if GEOMETRY in self.margins:
+            notes.append(f"{excluded[GEOMETRY]} grid points have D2 >= D1 (not a design: "
+                         f"the nozzle is fed by the hose)")
         if n_feas:
             msg = (f"{n_feas} of {n} grid points meet every constraint; lowest pump power "
                    f"{best['pump_power_W'] / 1e3:.3f} kW at D1 = {best['D1_m'] * 1e3:.1f} mm, "
@@ -682,7 +693,7 @@ class SweepResult:
         return {
             "preset": self.params.name, "conventions": _conv_dict(self.params.model),
             "grid": self.grid.to_dict(), "n_points": n, "n_feasible": n_feas,
-            "any_feasible": bool(n_feas), "message": msg,
+            "any_feasible": bool(n_feas), "message": msg, "notes": notes,
             "constraints": [c.to_dict() for c in self.constraints],
             "excluded_by": excluded, "excluded_only_by": only,
             "best_feasible": best, "thesis_choice": choice,
@@ -854,6 +865,11 @@ def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     finally:
         if bar is not None:
             bar.close()
+    geo = D2.reshape(-1) / D1.reshape(-1) - 1 + 1e-6
+    if (geo > tol).any():
+        # the nozzle is fed by the hose (Parameters' rule, a hard constraint of the NLP): grid
+        # points with D2 >= D1 are not designs, whatever the quantities say
+        margins[GEOMETRY] = geo
     return SweepResult(params=params, grid=g, constraints=cs, data=data,
                        margins={k: v.reshape(g.shape) for k, v in margins.items()},
                        evaluator=how, seconds=time.perf_counter() - t0, tol=tol)
@@ -967,6 +983,21 @@ def nlp_from_spec(spec: Mapping[str, Any] | NLPOptions | None, grid: Grid,
         if var == "n_nozzles" and (lo < 1 or hi > 8):
             raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: expected within "
                              f"[1, 8]")
+        if var == "n_nozzles" and math.floor(hi) < lo:
+            raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: contains no whole "
+                             f"number of nozzles")
+        if var == "L" and lo < max(grid.altitudes):
+            raise InputError(f"{where}.L_bounds_m = [{lo:g}, {hi:g}]: a hose shorter than the "
+                             f"hover altitude {max(grid.altitudes):g} m cannot reach the pack: "
+                             f"expected a lower bound >= {max(grid.altitudes):g} m")
+    if b["D2"][0] >= b["D1"][1]:
+        raise InputError(f"{where}: D2 bounds {list(b['D2'])} m lie above D1 bounds "
+                         f"{list(b['D1'])} m: the nozzle is fed by the hose, D2 < D1 is never "
+                         f"possible in this box")
+    z0 = 0.0 in (grid.altitudes if opts.aggregate != "design" else grid.altitudes[:1])
+    if opts.objective == "weight_ratio" and z0:
+        raise InputError(f"{where}.objective = 'weight_ratio': it is +inf at z = 0 m (no water "
+                         f"lifted), nothing to minimise there")
     return replace(opts, bounds={v: b[v] for v in opts.variables})
 
 
@@ -1049,9 +1080,11 @@ class SizingResult:
             act = ", ".join(a["name"] for a in self.active_constraints) or "none"
             extra = "".join(f", n_nozzles = {int(round(d['n_nozzles']))}" if v == "n_nozzles"
                             else f", L = {d[v]:.3f} m" for v in self.options.variables[2:])
+            obj = "" if self.objective == "pump_power_W" else \
+                f", objective {self.objective} = {self.objective_value:.6g}"
             return (f"optimum: D1 = {d['D1'] * 1e3:.2f} mm, D2 = {d['D2'] * 1e3:.2f} mm"
                     f"{extra}, pump power {q['pump_power_W'] / 1e3:.3f} kW at "
-                    f"{self.grid.altitude_m:g} m; "
+                    f"{self.grid.altitude_m:g} m{obj}; "
                     f"active: {act}")
         inf = self.infeasibility or {}
         return (f"NO design meets the constraints: least-violating design D1 = "
@@ -1371,11 +1404,14 @@ def _sensitivities(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: flo
     # limits of the constraints (the multipliers, per unit of the limit)
     nl = prob.n_lim
     lam_lim = -sol["lam_p"][len(names):len(names) + nl] * scale
+    # only binding limits: an inactive one has a zero multiplier (IPOPT's is mu/slack, ~1e-6)
+    binding = {info[3] for info, gi in zip(prob.g_info, sol["g"]) if info[3] >= 0 and gi > -1e-6}
     k = 0
     for c in prob.cs:
         for side in (("max",) if c.max is not None else ()) + (("min",) if c.min is not None
                                                                else ()):
-            if abs(lam_lim[k]) * (c.max if side == "max" else c.min) > 1e-9 * max(abs(obj), 1):
+            if k in binding and abs(lam_lim[k]) * (c.max if side == "max" else c.min) > \
+                    1e-9 * max(abs(obj), 1):
                 lim = c.max if side == "max" else c.min
                 out[f"limit.{c.name}.{side}"] = {"value": float(lim),
                                                  "dobj_dp": float(lam_lim[k]),

@@ -150,6 +150,8 @@ def test_violated_column_independent(thesis_sweep):
                 expect.add("pump_pressure")
             if ref["RE"][i, j] < 6e4:
                 expect.add("reynolds")
+            if r.D2[j] >= r.D1[i]:          # (80, 80) mm: no nozzle can be as wide as its hose
+                expect.add("geometry_D2_below_D1")
             assert set(viol[i, j]) == expect, (r.D1[i], r.D2[j])
             assert r.feasible[i, j] == (not expect)
     assert r.feasible.sum() == 5

@@ -16,6 +16,7 @@ import pytest
 
 from jetocp import sizing
 from jetocp.cli import main
+from jetocp.errors import InputError
 from jetocp.params import default, thesis
 from jetocp.steady import hover_point
 
@@ -153,15 +154,19 @@ def test_no_constraints_is_the_box_minimum(capsys, tmp_path):
     r = sizing.size(thesis(), None, {"defaults": "none"}, {"check_grid_n": 200})
     sw = sizing.sweep(thesis(), sizing.Grid(np.linspace(0.08, 0.15, 200),
                                             np.linspace(0.03, 0.08, 200)), [], progress=False)
-    assert sw.feasible.all()
+    D1, D2 = np.meshgrid(sw.D1, sw.D2, indexing="ij")
+    # without constraints only the geometry D2 < D1 excludes points (here the (80, 80) corner)
+    assert np.array_equal(sw.feasible, D2 < D1 * (1 - 1e-6))
+    assert set(sw.violated()[0, -1]) == {"geometry_D2_below_D1"}
     assert r.status == "optimal"
-    assert r.objective_value == pytest.approx(sw.data["pump_power_W"].min(), rel=1e-9)
+    assert r.objective_value == pytest.approx(sw.data["pump_power_W"][sw.feasible].min(),
+                                              rel=1e-9)
     assert {a["name"] for a in r.active_constraints} == {"D1_lower_bound", "D2_lower_bound"}
     f = tmp_path / "none.toml"
     f.write_text('kind = "sweep"\npreset = "thesis"\n[constraints]\ndefaults = "none"\n')
     rc, text, err = run(capsys, "sweep", f, "--out", tmp_path / "o", "--no-figures")
     assert rc == 0, err
-    assert "48 of 48 grid points" in text
+    assert "47 of 48 grid points" in text and "1 grid points have D2 >= D1" in text
     rc, text, err = run(capsys, "size", f, "--out", tmp_path / "s", "--no-figures")
     assert rc == 0, err
 
@@ -242,3 +247,51 @@ def test_show_sizing_scenario_resolves_tables(capsys, tmp_path):
     assert a["grid"].check_altitudes_m == b["grid"].check_altitudes_m
     assert a["constraints"] == b["constraints"] and a["nlp"] == b["nlp"]
     assert np.array_equal(a["scenario"].params.vector(), b["scenario"].params.vector())
+
+
+# --- [nlp] bounds that admit no design are bad input, not a solver failure -----------------------
+@pytest.mark.parametrize("nlp, words", [
+    ({"variables": ["D1", "D2", "L"], "L_bounds_m": [1.0, 5.0]}, ["L_bounds_m", "hover altitude"]),
+    ({"variables": ["D1", "D2", "n_nozzles"], "n_nozzles_bounds": [2.5, 2.7]},
+     ["n_nozzles_bounds", "whole number"]),
+    ({"D1_bounds_m": [0.05, 0.08], "D2_bounds_m": [0.09, 0.12]}, ["D2 bounds", "D1"]),
+])
+def test_nlp_bounds_without_any_design_are_bad_input(nlp, words):
+    with pytest.raises(InputError) as e:
+        sizing.size(thesis(), None, None, nlp)
+    for w in words:
+        assert w in str(e.value), (w, str(e.value))
+
+
+def test_weight_ratio_objective_at_the_surface_is_bad_input():
+    with pytest.raises(InputError, match=r"\+inf at z = 0"):
+        sizing.size(thesis(), {"altitude_m": 0}, None, {"objective": "weight_ratio"})
+
+
+def test_limit_sensitivities_only_for_binding_limits():
+    lims = {"jet_velocity": {"max": 20.0}, "hose_velocity": {"max": 10.0},
+            "pump_pressure": {"max": 5e5}}
+    r = sizing.size(default(), {"altitude_range_m": [2.0, 10.0]}, lims,
+                    {"variables": ["D1", "D2", "n_nozzles", "L"], "L_bounds_m": [12.0, 30.0],
+                     "check_grid_n": 50})
+    active = {a["name"] for a in r.active_constraints if a["side"] in ("max", "min")}
+    limits = {k.split(".")[1] for k in r.sensitivities if k.startswith("limit.")}
+    assert limits == active == {"pump_pressure"}
+    # the binding one is d(P*)/d(limit): a finite-difference re-solve agrees
+    d = r.sensitivities["limit.pump_pressure.max"]
+    h = 50.0
+    vals = [sizing.size(default(), {"altitude_range_m": [2.0, 10.0]},
+                        {**lims, "pump_pressure": {"max": 5e5 + s * h}},
+                        {"variables": ["D1", "D2", "n_nozzles", "L"], "L_bounds_m": [12.0, 30.0],
+                         "check_grid_n": 20, "sensitivities": False}).objective_value
+            for s in (1, -1)]
+    assert d["dobj_dp"] == pytest.approx((vals[0] - vals[1]) / (2 * h), rel=1e-4)
+
+
+def test_message_names_a_non_default_objective_and_short_hose_note(capsys, tmp_path):
+    r = sizing.size(thesis(), None, None, {"objective": "mass_flow_kg_s", "check_grid_n": 40,
+                                           "sensitivities": False})
+    assert "objective mass_flow_kg_s = " in r.message()
+    rc, text, _ = run(capsys, "sweep", SC / "sizing_thesis.toml", "--out", tmp_path / "z25",
+                      "--no-figures", "--set", "grid.altitude_m=25")
+    assert rc == 0 and "hydraulics.L = 15 m is shorter than the hover altitude 25 m" in text

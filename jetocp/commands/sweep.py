@@ -196,6 +196,8 @@ def print_summary(s: dict[str, Any], out: Path, figures: bool = True) -> None:
           f"{g['shape'][1]} grid at {g['altitude_m']:g} m, {s['evaluator']}, "
           f"{s['seconds']:.3f} s")
     print(f"  {s['message']}")
+    for note in s.get("notes", []):
+        print(f"  note: {note}")
     c = s["thesis_choice"]
     verdict = "meets every constraint" if not c["violated"] else \
         "violates " + ", ".join(c["violated"])
