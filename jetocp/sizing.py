@@ -990,10 +990,6 @@ def nlp_from_spec(spec: Mapping[str, Any] | NLPOptions | None, grid: Grid,
             raise InputError(f"{where}.L_bounds_m = [{lo:g}, {hi:g}]: a hose shorter than the "
                              f"hover altitude {max(grid.altitudes):g} m cannot reach the pack: "
                              f"expected a lower bound >= {max(grid.altitudes):g} m")
-    if b["D2"][0] >= b["D1"][1]:
-        raise InputError(f"{where}: D2 bounds {list(b['D2'])} m lie above D1 bounds "
-                         f"{list(b['D1'])} m: the nozzle is fed by the hose, D2 < D1 is never "
-                         f"possible in this box")
     z0 = 0.0 in (grid.altitudes if opts.aggregate != "design" else grid.altitudes[:1])
     if opts.objective == "weight_ratio" and z0:
         raise InputError(f"{where}.objective = 'weight_ratio': it is +inf at z = 0 m (no water "
@@ -1251,6 +1247,11 @@ def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     g = grid_from_spec(grid)
     cs = constraints_from_spec(constraints)
     opts = nlp_from_spec(nlp, g)
+    (lo1, hi1), (lo2, hi2) = opts.bounds["D1"], opts.bounds["D2"]
+    if lo2 >= hi1:
+        raise InputError(f"[nlp]: D2 bounds [{lo2:g}, {hi2:g}] m lie above D1 bounds "
+                         f"[{lo1:g}, {hi1:g}] m: the nozzle is fed by the hose, D2 < D1 is "
+                         f"never possible in this box")
     # no constraint at all is a legitimate problem: the box bounds and D2 < D1 keep it bounded
     # (the minimum then sits on the bounds and is reported as such)
     # a coarse sweep over the box for the initial guess (every variable beyond D1/D2 at its

@@ -295,3 +295,15 @@ def test_message_names_a_non_default_objective_and_short_hose_note(capsys, tmp_p
     rc, text, _ = run(capsys, "sweep", SC / "sizing_thesis.toml", "--out", tmp_path / "z25",
                       "--no-figures", "--set", "grid.altitude_m=25")
     assert rc == 0 and "hydraulics.L = 15 m is shorter than the hover altitude 25 m" in text
+
+
+def test_grid_of_only_d2_above_d1_sweeps_but_does_not_size(capsys, tmp_path):
+    f = tmp_path / "geo.toml"
+    f.write_text('kind = "sweep"\npreset = "thesis"\n[grid]\nD1 = [0.05, 0.06]\nD2 = [0.07, 0.08]\n')
+    rc, text, err = run(capsys, "sweep", f, "--out", tmp_path / "o",
+                        "--set", 'output.figures=["pump_power_W"]', "--set", 'output.formats=["png"]')
+    assert rc == 0, err
+    assert "NO grid point" in text and "geometry_D2_below_D1 4" in text and "not run" in text
+    assert (tmp_path / "o" / "figures" / "pump_power_W.png").exists()
+    rc, _, err = run(capsys, "size", f, "--out", tmp_path / "s")
+    assert rc == 2 and "D2 bounds" in err and not (tmp_path / "s").exists()

@@ -184,6 +184,9 @@ def _optimum(params: Any, cfg: dict[str, Any], summary: dict[str, Any]
     except SolverError as exc:
         summary["nlp"] = {"status": "failed", "message": str(exc)}
         return None, ""
+    except InputError as exc:   # e.g. a grid whose every point has D2 >= D1: no NLP, the map stands
+        summary["nlp"] = {"status": "not run", "message": f"not run: {exc}"}
+        return None, ""
     summary["nlp"] = {"status": r.status, "D1_m": r.design["D1"], "D2_m": r.design["D2"],
                       "pump_power_W": r.quantities["pump_power_W"], "message": r.message()}
     label = "NLP optimum" if r.status == "optimal" else "least-violating design"
