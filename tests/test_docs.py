@@ -16,6 +16,11 @@ def test_scenario_reference_is_generated():
     assert committed == docgen.render(), "run `python -m jetocp.docgen` and commit the result"
 
 
+def test_cli_reference_is_generated():
+    committed = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")
+    assert committed == docgen.render_cli(), "run `python -m jetocp.docgen` and commit the result"
+
+
 MODULES = ["jetocp", "jetocp.params", "jetocp.models", "jetocp.steady", "jetocp.scenario",
            "jetocp.output", "jetocp.errors", "jetocp.sizing", "jetocp.ocp",
            "jetocp.simulate", "jetocp.metrics", "jetocp.control"]
