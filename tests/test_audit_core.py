@@ -133,9 +133,10 @@ def test_closed_forms_equal_equilibria_over_the_full_parameter_ranges():
         m, a = S.cruise_from_speed(P, z, v)
         m2, a2 = S.equilibrium_cruise(P, z, v, dim=2 + i % 2, guess=(1.1 * m, 0.8 * a))
         assert m2 == pytest.approx(m, rel=1e-9) and a2 == pytest.approx(a, rel=1e-9, abs=1e-12)
-        op = S.cruise_point(P, z, v, dim=2 + i % 2)
-        assert all(math.isfinite(x) for k, x in op.items()
-                   if isinstance(x, float) and k != "weight_ratio")
+        if a <= P.jetpack.alpha_max:   # beyond it there is no trim with a saturated nozzle
+            op = S.cruise_point(P, z, v, dim=2 + i % 2)
+            assert all(math.isfinite(x) for k, x in op.items()
+                       if isinstance(x, float) and k != "weight_ratio")
 
 
 def test_rhs_is_zero_at_random_trims():
