@@ -116,8 +116,7 @@ def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[st
     else:
         doc, path = load_toml(source), Path(source)
     where = str(path) if path else "scenario"
-    allowed_top = set(_TOP_KEYS) | set(tables or {})
-    check_keys(doc, allowed_top, where)
+    # the kind first: a scenario of another kind has other tables, and saying so is clearer
     kind = doc.get("kind", "simulate")
     if kind not in KINDS:
         raise InputError(f"{where}: kind = {kind!r}: expected one of {', '.join(KINDS)}")
@@ -126,6 +125,8 @@ def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[st
         if kind not in kinds:
             raise InputError(f"{where}: kind = {kind!r} cannot be used here, expected "
                              f"{' or '.join(repr(k) for k in kinds)}")
+    allowed_top = set(_TOP_KEYS) | set(tables or {})
+    check_keys(doc, allowed_top, where)
     desc = doc.get("description", "")
     if not isinstance(desc, str):
         raise InputError(f"{where}.description: expected a string")

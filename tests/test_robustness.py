@@ -11,6 +11,7 @@ import stat
 import subprocess
 import sys
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
@@ -97,6 +98,56 @@ CASES: list[Case] = [
     Case("unknown bundled name", ["show", "no_such_scenario"], ["no_such_scenario", "jetocp list"]),
 ]
 
+SC = "scenarios/"          # bundled scenarios, relative to the repository root (see _materialise)
+NO_T_END = 'kind = "simulate"\npreset = "thesis"\n[simulation]\ndt = 0.1\n[jetpack]\nmodel = "1d"\n' \
+           '[jetpack.inputs.mdot]\ntype = "constant"\nvalue = 56.1\n'
+
+CASES += [
+    # --- sweep / size ---------------------------------------------------------------------------
+    Case("sweep inverted grid", ["sweep", SC + "sizing_thesis.toml", "--set", "grid.D1_min=0.2"], ["D1_min", "inverted"]),
+    Case("sweep empty grid", ["sweep", SC + "sizing_thesis.toml", "--set", "grid.D1_n=0"], ["D1_n", "[1, 100000]"]),
+    Case("sweep negative altitude", ["sweep", SC + "sizing_thesis.toml", "--set", "grid.altitude_m=-3"], ["altitude_m", "-3"]),
+    Case("constraint unknown quantity", ["sweep", SC + "sizing_thesis.toml", "--set", "constraints.foo.max=3"], ["foo", "quantity"]),
+    Case("constraint wrong sign", ["sweep", SC + "sizing_thesis.toml", "--set", "constraints.jet_velocity.max=-15"], ["jet_velocity", "-15", "wrong sign"]),
+    Case("sweep unwritable out", ["sweep", SC + "sizing_thesis.toml", "--out", "/proc/jetocp/none"], ["--out", "cannot write"]),
+    Case("sweep out is a file", ["sweep", SC + "sizing_thesis.toml", "--out", "{d}/f.txt"], ["--out", "not a directory"],
+         files={"f.txt": "x"}),
+    Case("size IPOPT iteration limit", ["size", SC + "sizing_thesis.toml", "--set", "nlp.max_iter=2"], ["IPOPT", "Maximum_Iterations_Exceeded"], code=3),
+    Case("size infeasible (reports the least-violating design)", ["size", SC + "sizing.toml", "--out", "{d}/report"],
+         ["NO design", "least-violating"], code=3),
+    # --- run ---------------------------------------------------------------------------------------
+    Case("run missing t_end", ["run", "{d}/s.toml"], ["t_end", "missing"], files={"s.toml": NO_T_END}),
+    Case("run t_end wrong type", ["run", "{d}/s.toml"], ["t_end", "long", "wrong type", "line 4"],
+         files={"s.toml": 'kind = "simulate"\npreset = "thesis"\n[simulation]\nt_end = "long"\n[jetpack]\nmodel = "1d"\n'}),
+    Case("run unknown model", ["run", "{d}/s.toml"], ["model", "4d", "1d"],
+         files={"s.toml": 'kind = "simulate"\n[simulation]\nt_end = 5.0\n[jetpack]\nmodel = "4d"\n'}),
+    Case("run negative t_end", ["run", SC + "model1_open_loop_1d.toml", "--set", "simulation.t_end=-5"], ["t_end", "-5", "out of range"]),
+    Case("run typo key", ["run", SC + "model1_open_loop_1d.toml", "--set", "simulation.t_ned=5"], ["t_ned", "did you mean 't_end'"]),
+    Case("run dt not dividing t_end", ["run", SC + "model1_open_loop_1d.toml", "--set", "simulation.dt=0.3333"], ["t_end", "dt", "multiple"]),
+    Case("run NaN input", ["run", SC + "model1_open_loop_1d.toml", "--set", "jetpack.inputs.mdot.value=nan"], ["mdot.value", "nan"]),
+    Case("run unreachable reference", ["run", SC + "model2_pid_altitude_1d_working.toml", "--set", "jetpack.inputs.mdot.reference=100"],
+         ["reference", "100", "reach", "mdot_max"]),
+    Case("run unknown measured signal", ["run", SC + "model2_pid_altitude_1d_working.toml", "--set", "jetpack.inputs.mdot.measure=zz"],
+         ["measure", "zz", "did you mean 'z'"]),
+    Case("run wrong kind", ["run", SC + "sizing.toml"], ["kind", "size"]),
+    Case("run out is a file", ["run", SC + "model1_open_loop_1d.toml", "--out", "{d}/f.txt"], ["--out", "not a directory"],
+         files={"f.txt": "x"}),
+    Case("run bad parameter", ["run", SC + "model1_open_loop_1d.toml", "--set", "jetpack.kappa=3"], ["jetpack.kappa", "[1, 1.3]"]),
+    # --- batch ------------------------------------------------------------------------------------
+    Case("batch malformed vary", ["batch", SC + "batch_montecarlo_mass_kappa.toml", "--vary", "jetpack.m_dry=1:"], ["--vary", "numbers"]),
+    # --- optimise ---------------------------------------------------------------------------------
+    Case("optimise N < 2", ["optimise", SC + "takeoff_min_energy.toml", "--set", "transcription.N=1"], ["N = 1", "[2, 5000]"]),
+    Case("optimise T range empty", ["optimise", SC + "takeoff_min_energy.toml", "--set", "ocp.T_min_s=30", "--set", "ocp.T_max_s=10"],
+         ["T range is empty", "T_min_s = 30", "T_max_s = 10"]),
+    Case("optimise end unreachable", ["optimise", SC + "takeoff_min_energy.toml", "--set", "ocp.z_f_m=200"], ["unreachable", "200", "mdot_max"]),
+    Case("optimise start unreachable", ["optimise", SC + "takeoff_min_energy.toml", "--set", "ocp.mdot_max_kg_s=30"], ["unreachable", "take-off flow"]),
+    Case("optimise method typo", ["optimise", SC + "takeoff_min_energy.toml", "--set", "transcription.method=shooting"], ["method", "shooting", "multiple_shooting"]),
+    Case("optimise degree 0", ["optimise", SC + "takeoff_min_energy.toml", "--set", "transcription.degree=0"], ["degree", "[1, 9]"]),
+    Case("optimise iteration limit", ["optimise", SC + "takeoff_min_energy.toml", "--set", "transcription.max_iter=3", "--out", "{d}/o"],
+         ["IPOPT", "Maximum_Iterations_Exceeded"], code=3),
+    Case("optimise wrong kind", ["optimise", SC + "sizing.toml"], ["kind", "size", "optimise"]),
+]
+
 
 def _materialise(case: Case, tmp_path) -> list[str]:
     for name, text in case.files.items():
@@ -105,7 +156,9 @@ def _materialise(case: Case, tmp_path) -> list[str]:
             p.write_bytes(b"\xff\xfe\x00binary")
         else:
             p.write_text(text, encoding="utf-8")
-    return [a.replace("{d}", str(tmp_path)) for a in case.argv]
+    root = Path(__file__).resolve().parent.parent
+    return [a.replace("{d}", str(tmp_path)).replace(SC, str(root / "scenarios") + "/", 1)
+            if a.startswith(SC) else a.replace("{d}", str(tmp_path)) for a in case.argv]
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
@@ -118,8 +171,11 @@ def test_bad_input(case, tmp_path, capsys):
     out, err = capsys.readouterr()
     assert rc == case.code, (rc, out, err)
     assert "Traceback" not in err + out
-    msg = err.strip()
-    assert msg.count("\n") <= 1, msg  # argparse prints usage + one error line
+    if case.code == 3:  # a failed solve writes nothing
+        assert not (tmp_path / "o").exists()
+    msg = err.strip().splitlines()[-1] if case.code == 2 else err.strip()
+    if case.code == 2:
+        assert err.strip().count("\n") <= 1, err  # argparse: usage + one line; ours: one line
     for w in case.words:
         assert w in msg, (w, msg)
 
