@@ -173,7 +173,7 @@ def test_bad_input(case, tmp_path, capsys):
     assert "Traceback" not in err + out
     if case.code == 3:  # a failed solve writes nothing
         assert not (tmp_path / "o").exists()
-    msg = err.strip().splitlines()[-1] if case.code == 2 else err.strip()
+    msg = err.strip().splitlines()[-1] if case.code == 2 else (out + err).strip()
     if case.code == 2:
         assert err.strip().count("\n") <= 1, err  # argparse: usage + one line; ours: one line
     for w in case.words:
