@@ -681,8 +681,9 @@ class SweepResult:
             notes.append(f"hydraulics.L = {self.params.hydraulics.L:g} m is shorter than the "
                          f"hover altitude {z_top:g} m: the hose could not reach the pack")
         if GEOMETRY in self.margins:
-            notes.append(f"{excluded[GEOMETRY]} grid points have D2 >= D1 (not a design: "
-                         f"the nozzle is fed by the hose)")
+            k = excluded[GEOMETRY]
+            notes.append(f"{k} grid point{'s have' if k > 1 else ' has'} D2 >= D1 (not a "
+                         f"design: the nozzle is fed by the hose)")
         if n_feas:
             msg = (f"{n_feas} of {n} grid points meet every constraint; lowest pump power "
                    f"{best['pump_power_W'] / 1e3:.3f} kW at D1 = {best['D1_m'] * 1e3:.1f} mm, "
@@ -697,6 +698,7 @@ class SweepResult:
             "constraints": [c.to_dict() for c in self.constraints],
             "excluded_by": excluded, "excluded_only_by": only,
             "best_feasible": best, "thesis_choice": choice,
+            "dissertation_prose": _prose_vs_formulas(choice),
             "evaluator": self.evaluator, "seconds": self.seconds,
             "ranges": {k: [float(np.nanmin(v)), float(np.nanmax(v))] for k, v in self.data.items()},
         }
@@ -812,6 +814,23 @@ _PLOT_DEFAULT = ("jet_velocity_m_s", "hose_velocity_m_s", "weight_N", "weight_ra
                  "pump_pressure_abs_Pa", "reynolds", "pump_power_W", "mass_flow_kg_s",
                  "thrust_appB_N", "head_loss_m", "thrust_appB_to_dry_weight", "flow_rate_m3_s",
                  "pump_head_m", "motor_power_W")
+
+
+#: Sec 5.3's prose at (100, 50) mm, 10 m: what the text claims (the code gives other values).
+PROSE_CHOICE = {"jet_velocity_m_s": 14.3, "hose_velocity_m_s": 7.14, "reynolds": 707222.35,
+                "weight_N": 1603.0, "weight_ratio": 1.9, "pump_pressure_abs_Pa": 3.82e5,
+                "pump_power_W": 18.1e3}
+
+
+def _prose_vs_formulas(choice: Mapping[str, Any]) -> dict[str, Any]:
+    """The dissertation's Sec 5.3 numbers against the formulas at (100, 50) mm: value, formula
+    value, relative difference of the prose. Comparable for the thesis preset at 10 m only."""
+    out: dict[str, Any] = {}
+    for k, prose in PROSE_CHOICE.items():
+        v = float(choice[k])
+        out[k] = {"prose": prose, "formulas": v,
+                  "prose_minus_formulas_percent": 100 * (prose / v - 1) if v else None}
+    return out
 
 
 def _conv_dict(conv: Conventions) -> dict[str, Any]:

@@ -166,7 +166,7 @@ def test_no_constraints_is_the_box_minimum(capsys, tmp_path):
     f.write_text('kind = "sweep"\npreset = "thesis"\n[constraints]\ndefaults = "none"\n')
     rc, text, err = run(capsys, "sweep", f, "--out", tmp_path / "o", "--no-figures")
     assert rc == 0, err
-    assert "47 of 48 grid points" in text and "1 grid points have D2 >= D1" in text
+    assert "47 of 48 grid points" in text and "1 grid point has D2 >= D1" in text
     rc, text, err = run(capsys, "size", f, "--out", tmp_path / "s", "--no-figures")
     assert rc == 0, err
 
@@ -307,3 +307,20 @@ def test_grid_of_only_d2_above_d1_sweeps_but_does_not_size(capsys, tmp_path):
     assert (tmp_path / "o" / "figures" / "pump_power_W.png").exists()
     rc, _, err = run(capsys, "size", f, "--out", tmp_path / "s")
     assert rc == 2 and "D2 bounds" in err and not (tmp_path / "s").exists()
+
+
+def test_sweep_states_where_the_prose_differs_from_appendix_b(capsys, tmp_path):
+    from tests.test_sizing import appendix_b
+    ref = appendix_b([0.10], [0.05])
+    p_abs, power = ref["P"][0, 0] + 101325, ref["POW"][0, 0] * 1e3      # the code's numbers
+    rc, text, _ = run(capsys, "sweep", SC / "sizing_thesis.toml", "--out", tmp_path / "t",
+                      "--no-figures")
+    assert rc == 0
+    assert (f"p_abs 3.82 bar vs {p_abs / 1e5:.3f} bar ({100 * (3.82e5 / p_abs - 1):+.1f} %)"
+            in text)
+    assert f"18.1 kW vs {power / 1e3:.3f} kW ({100 * (18.1e3 / power - 1):+.1f} %)" in text
+    d = json.loads((tmp_path / "t" / "summary.json").read_text())["dissertation_prose"]
+    assert d["pump_pressure_abs_Pa"]["formulas"] == pytest.approx(p_abs, rel=1e-12)
+    assert d["pump_power_W"]["prose_minus_formulas_percent"] == pytest.approx(
+        100 * (18.1e3 / power - 1), rel=1e-9)
+    assert d["reynolds"]["formulas"] == pytest.approx(ref["RE"][0, 0], rel=1e-12)

@@ -209,6 +209,16 @@ def print_summary(s: dict[str, Any], out: Path, figures: bool = True) -> None:
           f"{c['weight_N']:.1f} N, ratio {c['weight_ratio']:.3f}, p_abs "
           f"{c['pump_pressure_abs_Pa'] / 1e5:.3f} bar, pump {c['pump_power_W'] / 1e3:.3f} kW"
           f" -> {verdict}")
+    thesis_like = s["conventions"]["exit_area"] == "thesis" and \
+        s["conventions"]["friction"] == "fixed" and g["altitude_m"] == 10.0
+    if thesis_like and "dissertation_prose" in s:
+        d = s["dissertation_prose"]
+        pa, pw = d["pump_pressure_abs_Pa"], d["pump_power_W"]
+        print(f"  dissertation's prose (Sec 5.3) vs its own Appendix-B formulas: p_abs "
+              f"{pa['prose'] / 1e5:.2f} bar vs {pa['formulas'] / 1e5:.3f} bar "
+              f"({pa['prose_minus_formulas_percent']:+.1f} %), pump power "
+              f"{pw['prose'] / 1e3:.1f} kW vs {pw['formulas'] / 1e3:.3f} kW "
+              f"({pw['prose_minus_formulas_percent']:+.1f} %)")
     if "nlp" in s:
         print(f"  NLP over the box: {s['nlp']['message']}")
     print(f"  wrote {out}/grid.csv, summary.json" + (", figures/" if figures else ""))
