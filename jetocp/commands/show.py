@@ -15,8 +15,60 @@ from ..params import SECTIONS, field_specs, preset
 from ..scenario import find_scenario, load_toml
 
 # scenario kind -> the command module that runs it (and may resolve its tables' defaults)
-KIND_MODULE = {"simulate": "run", "batch": "batch", "sweep": "sweep", "size": "size",
-               "optimise": "optimise"}
+KIND_MODULE = {"batch": "batch", "sweep": "sweep", "size": "sweep"}
+
+
+def _resolve_simulate(path: Path, overrides: list[str]) -> tuple[Any, dict[str, Any]]:
+    """The simulator's own loader and checks, then [simulation] with every default filled in."""
+    import copy
+
+    from ..simulate import _options, build_system, load_sim_scenario
+    sc = load_sim_scenario(path, overrides)
+    build_system(sc)  # the same validation `jetocp run` does (inputs, references, reach)
+    t_end, dt, o = _options(sc)
+    tables = copy.deepcopy(sc.tables)
+    sim = tables.setdefault("simulation", {})
+    sim.update(t_end=t_end, dt=dt, integrator=o.method, rtol=o.rtol, atol=o.atol,
+               rk4_steps=o.rk4_steps, max_num_steps=o.max_num_steps)
+    sim.setdefault("allow_unreachable_reference", False)
+    return sc.params, tables
+
+
+def _resolve_optimise(path: Path, overrides: list[str]) -> tuple[Any, dict[str, Any]]:
+    """The optimiser's own loader; its tables as the resolved specs (SI, internal names)."""
+    import dataclasses
+
+    from ..ocp import load_ocp_scenario
+    cfg = load_ocp_scenario(path, overrides)
+    tables: dict[str, Any] = {"ocp": dataclasses.asdict(cfg["spec"]),
+                              "transcription": dataclasses.asdict(cfg["transcription"])}
+    if cfg.get("codesign") is not None:
+        tables["codesign"] = dataclasses.asdict(cfg["codesign"])
+    tables["verification"] = {"resim_tol": cfg["resim_tol"], "mesh_check": cfg["mesh_check"]}
+    if cfg.get("compare"):
+        tables["compare"] = {k: (str(v) if isinstance(v, Path) else v)
+                             for k, v in cfg["compare"].items()}
+    return cfg["scenario"].params, tables
+
+
+def _resolve_batch(path: Path, overrides: list[str]) -> tuple[Any, dict[str, Any]]:
+    """A batch file: its own keys, and the simulation it varies, resolved."""
+    doc = load_toml(path)
+    base = doc.get("scenario")
+    if not isinstance(base, str):
+        raise InputError(f"{path}: missing 'scenario' (the simulation to vary, relative to the "
+                         f"batch file)")
+    items = doc.get("set", [])
+    if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
+        raise InputError(f"{path}.set: expected a list of 'key=value' strings")
+    params, tables = _resolve_simulate(path.parent / base, [*items, *overrides])
+    tables = {"batch": {k: v for k, v in doc.items() if k not in ("kind", "description")},
+              **tables}
+    return params, tables
+
+
+RESOLVERS = {"simulate": _resolve_simulate, "optimise": _resolve_optimise,
+             "batch": _resolve_batch}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -36,7 +88,9 @@ def resolved(path: Path, overrides: list[str]) -> dict[str, Any]:
     tables: dict[str, Any] = {k: v for k, v in doc.items() if isinstance(v, dict)
                               and k not in ("kind", "description", "preset", "params")}
     params = None
-    if modname is not None:
+    if kind in RESOLVERS:
+        params, tables = RESOLVERS[kind](path, overrides)
+    elif modname is not None:
         try:
             mod = importlib.import_module(f"jetocp.commands.{modname}")
         except ModuleNotFoundError:
@@ -81,6 +135,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _toml(v: Any) -> str:
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan" if v != v else ("inf" if v > 0 else "-inf")
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
@@ -97,9 +153,9 @@ def _print_table(name: str, table: Any) -> None:
         scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
         print(f"\n[{name}]")
         for k, v in scalars.items():
-            print(f"{k} = {_toml(to_jsonable(v))}")
+            print(f"{k} = {_toml(v)}")
         for k, v in table.items():
             if isinstance(v, dict):
                 _print_table(f"{name}.{k}", v)
     else:
-        print(f"\n{name} = {_toml(to_jsonable(table))}")
+        print(f"\n{name} = {_toml(table)}")
