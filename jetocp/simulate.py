@@ -34,6 +34,7 @@ surface: thrust > weight) are located exactly by regula falsi on the integrator,
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -61,10 +62,12 @@ SIM_TABLES: dict[str, Any] = {"simulation": SIM_KEYS, "jetpack": BODY_KEYS["jetp
                               "auv": BODY_KEYS["auv"], "plots": None}
 INTEGRATORS = ("cvodes", "rk4")
 SEGMENT = 2000          # output samples per integrator call while no body rests
+FIRST_SEGMENT = 20000   # a run's first flying segment: the whole horizon up to this length
 _CHUNKS = (2000, 1000, 500, 200, 100, 50, 20, 10, 5, 2, 1)
 
 
-def _fast_call(F: ca.Function, inputs: Mapping[int, np.ndarray], out: int = 0) -> np.ndarray:
+def _fast_call(F: ca.Function, inputs: Mapping[int, np.ndarray], out: int = 0,
+               stats: dict[str, Any] | None = None) -> np.ndarray:
     """Evaluate F on numpy inputs through CasADi's buffer interface (no DM conversion, which
     dominates for long trajectories). ``inputs``: input index -> array of the input's
     (rows, cols) shape (1-D for a column); returns output ``out`` as (rows, cols)."""
@@ -80,6 +83,8 @@ def _fast_call(F: ca.Function, inputs: Mapping[int, np.ndarray], out: int = 0) -
     res = np.empty((F.size2_out(out), F.size1_out(out)))
     buf.set_res(out, memoryview(res))
     ev()
+    if stats is not None:            # F.stats() is not set by a buffer call; the buffer's is
+        stats.update(buf.stats())
     return res.T
 
 
@@ -95,6 +100,30 @@ def _pidx(name: str) -> int:
 
 
 # --- loading ----------------------------------------------------------------------------------
+_TOML_CACHE: dict[tuple[str, int, int], dict[str, Any]] = {}
+
+
+def _load_toml_cached(path: str | Path) -> dict[str, Any]:
+    """load_toml memoised on (resolved path, mtime, size); returns a private deep copy."""
+    try:
+        st = Path(path).stat()
+        key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+    except OSError:
+        return load_toml(path)            # names the missing file
+    doc = _TOML_CACHE.get(key)
+    if doc is None:
+        doc = load_toml(path)
+        if len(_TOML_CACHE) > 64:
+            _TOML_CACHE.clear()
+        _TOML_CACHE[key] = doc
+    return copy.deepcopy(doc)
+
+
+@functools.lru_cache(maxsize=1)
+def _param_keys_cached() -> frozenset[str]:
+    return frozenset(_param_keys())
+
+
 def _param_keys() -> set[str]:
     keys = set()
     for spec in field_specs():
@@ -109,7 +138,7 @@ def _split_overrides(overrides: Iterable[str] | None) -> tuple[list[str], list[t
     the parameter set; any other dotted key edits the scenario document
     (``simulation.t_end=10``, ``jetpack.inputs.mdot.P=2``)."""
     from .params import parse_value
-    pkeys = _param_keys()
+    pkeys = _param_keys_cached()
     params, doc = [], []
     for item in overrides or []:
         if "=" not in item:
@@ -149,7 +178,7 @@ def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
     elif isinstance(source, Mapping):
         doc, path = copy.deepcopy(dict(source)), None
     else:
-        doc, path = load_toml(source), Path(source)
+        doc, path = _load_toml_cached(source), Path(source)
     kind = doc.get("kind", "simulate")
     if kind != "simulate":
         cmd = {"batch": "batch", "sweep": "sweep", "size": "size", "optimise": "optimise"}.get(
@@ -237,6 +266,19 @@ class System:
     references: dict[str, float]          # signal column -> constant reference (for metrics)
     limits: dict[str, tuple[float, float]]  # input column -> actuator limits (plant units)
     x0_fun: ca.Function       # (p, q) -> x0 (initial conditions may depend on q)
+    _maps: dict = field(default_factory=dict, repr=False)   # mapped signal Functions by width
+
+    def eval_signals(self, X: np.ndarray, pv: np.ndarray, qv: np.ndarray,
+                     R: np.ndarray) -> np.ndarray:
+        """All signals on every column of X (nx, n) -> (n_signals, n), in one mapped call
+        through the buffer interface (8x faster than the plain wide call with DM output)."""
+        n = X.shape[1]
+        F = self._maps.get(n)
+        if F is None:
+            F = self._maps[n] = self.signals.map("signals_map", "serial", n, [1, 2], [])
+            if len(self._maps) > 8:
+                self._maps.pop(next(iter(self._maps)))
+        return _fast_call(F, {0: X, 1: pv, 2: qv, 3: R})
 
     @property
     def nx(self) -> int:
@@ -691,12 +733,15 @@ class Integrator:
         """States at n_out equidistant points of (0, h]; raises _IntegratorFailure."""
         F = self.function(n_out)
         try:
-            res = F(x0=x0, p=np.concatenate([pq, rest, [h]]))
+            # buffer interface: no DM conversion of the (nx, n_out) result (it cost as much
+            # as the integration itself for 6000 samples)
+            st: dict[str, Any] = {}
+            res = _fast_call(F, {0: x0, 2: np.concatenate([pq, rest, [h]])}, 0, st)
         except RuntimeError as exc:
             raise _IntegratorFailure(str(exc)) from None
         if stats is not None and self.opts.method == "cvodes":
-            _add_stats(stats, F.stats())
-        return res["xf"].full().reshape(len(x0), n_out)
+            _add_stats(stats, st)
+        return res
 
     def run_safe(self, x0: np.ndarray, pq: np.ndarray, rest: np.ndarray, h: float,
                  stats: dict[str, Any]) -> np.ndarray:
@@ -773,7 +818,12 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
     while k < n:
         # Segments of at most 2000 samples (20 while a body rests): what follows an event in a
         # segment is discarded, so this bounds the non-physical continuation to integrate.
-        last = k + _chunk(min(n - k, 20 if rest.any() else SEGMENT))
+        # The first flying segment of a run is the whole horizon (up to 20000 samples) in ONE
+        # call: a run without events then costs one integrator call.
+        if k == 0 and not rest.any() and n <= FIRST_SEGMENT:
+            last = n
+        else:
+            last = k + _chunk(min(n - k, 20 if rest.any() else SEGMENT))
         try:
             X[:, k + 1:last + 1] = integ.run(X[:, k], pq, rest, t[last] - t[k], last - k, stats)
         except _IntegratorFailure as exc:
@@ -1070,7 +1120,7 @@ def result_from_states(system: System, sc: Scenario, t: np.ndarray, X: np.ndarra
         R = np.zeros((2, X.shape[1]))
 
     def compute() -> dict[str, np.ndarray]:
-        Y = system.signals(X, pv, qv, R).full()       # a wide call evaluates all samples
+        Y = system.eval_signals(X, pv, qv, R)
         return {nm: Y[i].copy() for i, nm in enumerate(system.signal_names)}
 
     signals = LazySignals(system.signal_names, compute)
@@ -1090,12 +1140,37 @@ def simulate(scenario: Scenario | str | Path | Mapping[str, Any],
     the integrator fails or the loop diverges to non-finite values."""
     sc = load_sim_scenario(scenario, overrides)
     try:
-        system = build_system(sc)
         t_end, dt, opts = _options(sc)
+        system, integ = _system_and_integrator(sc, opts)
     except InputError as exc:
         raise _located(exc, sc.path) from None
-    t, X, stats = integrate(system, t_end, dt, opts)
+    t, X, stats = integrate(system, t_end, dt, opts, integ=integ)
     return result_from_states(system, sc, t, X, stats)
+
+
+_SYSTEM_CACHE: dict[str, tuple[System, Integrator]] = {}
+
+
+def _system_and_integrator(sc: Scenario, opts: IntegratorOptions) -> tuple[System, Integrator]:
+    """build_system + Integrator, memoised on the scenario's tables, the parameter values and
+    the integrator options: re-running a scenario (validate, notebooks, repeated --set-free
+    runs) reuses the SX graph and the CVODES objects instead of rebuilding them (~5 ms)."""
+    import json
+    try:
+        key = json.dumps([{k: v for k, v in sc.tables.items() if k != "plots"},
+                          repr(sc.params.model), sc.params.vector().tolist(),
+                          repr(opts)], sort_keys=True, default=repr)
+    except (TypeError, ValueError):
+        system = build_system(sc)
+        return system, Integrator(system, opts)
+    hit = _SYSTEM_CACHE.get(key)
+    if hit is None:
+        system = build_system(sc)
+        hit = (system, Integrator(system, opts))
+        if len(_SYSTEM_CACHE) >= 16:
+            _SYSTEM_CACHE.pop(next(iter(_SYSTEM_CACHE)))
+        _SYSTEM_CACHE[key] = hit
+    return hit
 
 
 # --- figures ------------------------------------------------------------------------------------
@@ -1262,7 +1337,12 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                              "segments": 0, "threads": threads, "serial_segments": 0}
     per_sample: list[dict[str, Any]] = [{"n_steps": 0, "n_rhs_evals": 0, "impacts": [],
                                          "liftoffs": [], "segments": 0} for _ in range(N)]
-    windows = [(k, min(n, k + SEGMENT)) for k in range(0, n, SEGMENT)]
+    # windows of SEGMENT samples, not the whole horizon: a sample that falls back onto the
+    # water is integrated on below it (free flight) until the window ends, which costs more
+    # than the CVODES restarts (Run 4, 200 sets: 6000-sample windows 2.35 s, 2000: 1.49 s,
+    # 1000: 1.22 s, 500: 1.20 s)
+    win = 1000
+    windows = [(k, min(n, k + win)) for k in range(0, n, win)]
     chunks = [(a, min(N, a + chunk)) for a in range(0, N, chunk)]
     t0 = time.perf_counter()
     maps: dict[tuple[int, int], ca.Function] = {}
@@ -1305,7 +1385,7 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     # per-sample metrics of the key signals
     names = system.signal_names
     want = [s for s in signals if s in names]
-    sub = system.signal_subset(want).map(n + 1)
+    sub = system.signal_subset(want).map("signals_sub_map", "serial", n + 1, [1, 2], [])
     cols: dict[str, list[float]] = {}
     for i in range(N):
         if not np.all(np.isfinite(X[i])):
@@ -1315,8 +1395,7 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
             for e in system.energy_names:
                 cols.setdefault(f"energy.{e}", []).append(math.nan)
             continue
-        Yi = _fast_call(sub, {0: X[i], 1: np.tile(PV[i], (n + 1, 1)).T,
-                              2: np.tile(QV[i], (n + 1, 1)).T, 3: R[i]})
+        Yi = _fast_call(sub, {0: X[i], 1: PV[i], 2: QV[i], 3: R[i]})
         for j, s in enumerate(want):
             info = stepinfo(t, Yi[j], reference=system.references.get(s))
             for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
