@@ -65,9 +65,10 @@ def test_auv_closed_form_equals_equilibrium(P, vx, vy, vz, form):
     c = S.auv_cruise(P, vx, vy, vz)
     mdot_p, dr, dd = S.equilibrium_auv(P, vx, vy, vz, guess=(0.8 * c["mdot_p_kg_s"], 0.0, 0.0))
     assert mdot_p == pytest.approx(c["mdot_p_kg_s"], rel=REL)
-    wrap = lambda a: (a + math.pi) % (2 * math.pi) - math.pi  # angles are equal modulo 2 pi
-    assert wrap(dr - c["delta_r_rad"]) == pytest.approx(0, abs=1e-9)
-    assert wrap(dd - c["delta_d_rad"]) == pytest.approx(0, abs=1e-9)
+    # (dr, dd) and (dr + pi, pi - dd) or 2-pi shifts point the thrust the same way: compare the
+    # thrust directions (Eq 4.45-4.47), not the angles
+    e = lambda r_, d_: np.array([math.cos(d_) * math.cos(r_), math.cos(d_) * math.sin(r_), math.sin(d_)])
+    assert np.allclose(e(dr, dd), e(c["delta_r_rad"], c["delta_d_rad"]), atol=1e-9)
 
 
 @settings(max_examples=30, deadline=None)
