@@ -237,11 +237,8 @@ def test_list_names_every_bundled_scenario(capsys):
         assert p.stem in out
 
 
-@pytest.mark.parametrize("path", [p for p in bundled_scenarios()
-                                  if p.stem != "batch_montecarlo_mass_kappa"],
-                         ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", bundled_scenarios(), ids=lambda p: p.stem)
 def test_show_every_bundled_scenario(capsys, path):
-    # (batch_montecarlo_mass_kappa fails `show` with exit 2: reported to the lead with a patch)
     rc, out, _ = cli(capsys, "show", path.stem)
     assert rc == 0 and out.startswith(f"# {path}")
     rc, out, _ = cli(capsys, "show", path, "--json")
