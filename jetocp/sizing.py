@@ -833,6 +833,18 @@ def _prose_vs_formulas(choice: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _check_areas(params: Parameters, D1: np.ndarray, D2: np.ndarray) -> None:
+    """Table 6.1's rounded areas are constants: with them a D1 × D2 sweep would vary nothing but
+    the friction term, so anything but the single point (0.10, 0.05) m is bad input."""
+    if params.model.areas != "table_6_1":
+        return
+    if np.any(np.abs(np.asarray(D1) - 0.10) > 1e-12) or np.any(np.abs(np.asarray(D2) - 0.05)
+                                                              > 1e-12):
+        raise InputError("model.areas = 'table_6_1': Table 6.1's rounded areas A1 = 0.0079, "
+                         "A2 = 0.002 m^2 exist only for D1 = 0.10 m, D2 = 0.05 m; a D1 × D2 "
+                         "sweep or sizing needs model.areas = 'exact'")
+
+
 def _conv_dict(conv: Conventions) -> dict[str, Any]:
     import dataclasses
     return dataclasses.asdict(conv)
@@ -862,6 +874,7 @@ def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     from .output import Progress
     g = grid_from_spec(grid)
     cs = constraints_from_spec(constraints)
+    _check_areas(params, g.D1, g.D2)
     t0 = time.perf_counter()
     D1, D2 = np.meshgrid(g.D1, g.D2, indexing="ij")
     n = D1.size
@@ -1267,6 +1280,7 @@ def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     cs = constraints_from_spec(constraints)
     opts = nlp_from_spec(nlp, g)
     (lo1, hi1), (lo2, hi2) = opts.bounds["D1"], opts.bounds["D2"]
+    _check_areas(params, np.array([lo1, hi1]), np.array([lo2, hi2]))
     if lo2 >= hi1:
         raise InputError(f"[nlp]: D2 bounds [{lo2:g}, {hi2:g}] m lie above D1 bounds "
                          f"[{lo1:g}, {hi1:g}] m: the nozzle is fed by the hose, D2 < D1 is "

@@ -324,3 +324,21 @@ def test_sweep_states_where_the_prose_differs_from_appendix_b(capsys, tmp_path):
     assert d["pump_power_W"]["prose_minus_formulas_percent"] == pytest.approx(
         100 * (18.1e3 / power - 1), rel=1e-9)
     assert d["reynolds"]["formulas"] == pytest.approx(ref["RE"][0, 0], rel=1e-12)
+
+
+def test_table_6_1_areas_cannot_be_swept(capsys, tmp_path):
+    # Table 6.1's rounded areas are constants: a sweep over D1 × D2 would be meaningless
+    p = thesis().override({"model.areas": "table_6_1"})
+    with pytest.raises(InputError, match="table_6_1"):
+        sizing.sweep(p, progress=False)
+    with pytest.raises(InputError, match="table_6_1"):
+        sizing.size(p)
+    one = {"D1": [0.1], "D2": [0.05]}
+    sw = sizing.sweep(p, one, progress=False)
+    # A2 = 0.002 m^2 (one nozzle, thesis thrust area): mdot = sqrt(rho A2 g m), m with A1 0.0079
+    m = 77 + 1.1 * 1000 * 0.0079 * 10
+    assert sw.data["mass_flow_kg_s"][0, 0] == pytest.approx(math.sqrt(1000 * 0.002 * 9.81 * m),
+                                                            rel=1e-13)
+    rc, _, err = run(capsys, "sweep", SC / "sizing_thesis.toml", "--out", tmp_path / "x",
+                     "--no-figures", "--set", "model.areas=table_6_1")
+    assert rc == 2 and "model.areas = 'table_6_1'" in err
