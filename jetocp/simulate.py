@@ -63,6 +63,10 @@ SIM_TABLES: dict[str, Any] = {"simulation": SIM_KEYS, "jetpack": BODY_KEYS["jetp
 INTEGRATORS = ("cvodes", "rk4")
 SEGMENT = 2000          # output samples per integrator call while no body rests
 FIRST_SEGMENT = 20000   # a run's first flying segment: the whole horizon up to this length
+COMPILE_MIN_SAMPLES = 50  # batches from this size evaluate their metrics' signals in C
+REST_SEGMENT = 100      # output samples per integrator call while a body rests
+FREEZE_DEPTH = 1e-3     # m past the surface at which the ODE of a flying body freezes
+FREEZE_WIDTH = 1e-5     # m, width of that (smooth) gate
 _CHUNKS = (2000, 1000, 500, 200, 100, 50, 20, 10, 5, 2, 1)
 
 
@@ -86,6 +90,57 @@ def _fast_call(F: ca.Function, inputs: Mapping[int, np.ndarray], out: int = 0,
     if stats is not None:            # F.stats() is not set by a buffer call; the buffer's is
         stats.update(buf.stats())
     return res.T
+
+
+def _compiled(F: ca.Function, tag: str) -> tuple[ca.Function, str]:
+    """F compiled to C (CasADi CodeGenerator + the C compiler at -O3, FMA contraction off:
+    the same IEEE operations as CasADi's virtual machine, results agree to the last bit),
+    cached as a shared library in the sweep cache directory of :mod:`jetocp.sizing` (keyed by
+    the source's hash; written privately and renamed, so concurrent runs never load a half-
+    written file). Falls back to F when no compiler is found, the cache is not writable,
+    JETOCP_NO_COMPILE is set or compiling fails. Returns (function, 'compiled-c' | reason)."""
+    import hashlib
+    import os
+    import shutil
+    import subprocess
+    import tempfile
+    import warnings
+    from .sizing import _cache_dir
+    if os.environ.get("JETOCP_NO_COMPILE"):
+        return F, "casadi-vm (JETOCP_NO_COMPILE)"
+    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
+    cache = _cache_dir()
+    if cc is None or cache is None:
+        return F, "casadi-vm (no C compiler)"
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            cg = ca.CodeGenerator(f"{tag}.c", {"with_header": False})
+            cg.add(F)
+            cg.generate(tmp + os.sep)
+            src = Path(tmp, f"{tag}.c").read_text()
+        key = hashlib.sha256((src + cc).encode()).hexdigest()[:16]
+        name = f"jetocp_{tag}_{key}"
+        so = cache / f"{name}.so"
+        if not so.exists():
+            fd_c, c_path = tempfile.mkstemp(suffix=".c", prefix=name, dir=cache)
+            fd_so, tmp_so = tempfile.mkstemp(suffix=".so", prefix=name, dir=cache)
+            os.close(fd_so)
+            try:
+                with os.fdopen(fd_c, "w") as fh:
+                    fh.write(src.replace(F.name(), name))
+                subprocess.run([cc, "-O3", "-ffp-contract=off", "-fPIC", "-shared", c_path,
+                                "-o", tmp_so, "-lm"], check=True, capture_output=True,
+                               timeout=120)
+                os.replace(tmp_so, so)
+            finally:
+                for f in (c_path, tmp_so):
+                    if os.path.exists(f):
+                        os.remove(f)
+        return ca.external(name, str(so)), "compiled-c"
+    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
+        warnings.warn(f"jetocp: compiling {tag} failed ({exc}); using CasADi's virtual machine",
+                      RuntimeWarning, stacklevel=2)
+        return F, "casadi-vm (compile failed)"
 
 
 def _chunk(m: int) -> int:
@@ -581,6 +636,18 @@ def build_system(sc: Scenario) -> System:
     acc_free = ca.substitute(ca.vertcat(*[rhs[s_.v_index] for s_ in surfaces]) if surfaces
                              else ca.SX(0, 1), modes, ca.DM.zeros(2))
     acc_free_f = ca.Function("acc_free", [X, p, q], [acc_free], ["x", "p", "q"], ["a"])
+    # Freeze the whole ODE once a flying body is more than FREEZE_DEPTH past its surface:
+    # that continuation is never used (the event is located from the sample before it and
+    # the interval redone), and integrating the free flight on below the water was the
+    # largest cost of runs and batch samples with an impact. The gate is exactly 1.0 in
+    # double precision wherever side*z >= -FREEZE_DEPTH + 40*FREEZE_WIDTH (tanh(>= 20) == 1),
+    # so no physical state (side*z >= -1e-9 after projection) is affected.
+    gate = 1
+    for k_, s_ in enumerate(surfaces):
+        zz = s_.side * X[s_.z_index]
+        below = 0.5 * (1 - ca.tanh((zz + FREEZE_DEPTH) / FREEZE_WIDTH))
+        gate = gate * (1 - (1 - modes[k_]) * below)
+    rhs = gate * rhs
     snames = ["t_s"] + list(sig)
     sig_expr = ca.vertcat(t, *sig.values())
     sig_f = ca.Function("signals", [X, p, q, modes], [sig_expr], ["x", "p", "q", "rest"], ["y"])
@@ -810,36 +877,26 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
 
 def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, t: np.ndarray,
              k: int, k_end: int, rest: np.ndarray, pv: np.ndarray, qv: np.ndarray,
-             stats: dict[str, Any]) -> np.ndarray:
-    """Fill X[:, k+1 .. k_end] (and the modes R) from X[:, k]; returns the modes at k_end."""
+             stats: dict[str, Any], filled: int | None = None) -> np.ndarray:
+    """Fill X[:, k+1 .. k_end] (and the modes R) from X[:, k]; returns the modes at k_end.
+    ``filled``: X[:, k+1 .. filled] already holds an integration from X[:, k] in the current
+    modes (a mapped batch call); it is checked for events and continued from there."""
     pq = np.concatenate([pv, qv])
     n = k_end
     rest = rest.copy()
+    step = (t[-1] - t[0]) / (len(t) - 1)
     while k < n:
-        # Segments of at most 2000 samples (20 while a body rests): what follows an event in a
-        # segment is discarded, so this bounds the non-physical continuation to integrate.
-        # The first flying segment of a run is the whole horizon (up to 20000 samples) in ONE
-        # call: a run without events then costs one integrator call.
-        if k == 0 and not rest.any() and n <= FIRST_SEGMENT:
-            last = n
+        if filled is not None:
+            last, filled = filled, None
         else:
-            last = k + _chunk(min(n - k, 20 if rest.any() else SEGMENT))
-        try:
-            X[:, k + 1:last + 1] = integ.run(X[:, k], pq, rest, t[last] - t[k], last - k, stats)
-        except _IntegratorFailure as exc:
-            if integ.opts.method != "cvodes":
-                raise _locate_failure(integ, X, t, k, n, pq, rest, str(exc)) from None
-            # CVODES stopped: redo interval by interval (RK4 only where CVODES cannot pass)
-            # up to the first trouble spot or event, then resume in one call.
-            j, fb0 = k, stats.get("rk4_fallback_intervals", 0)
-            while j < last:
-                X[:, j + 1] = integ.run_safe(X[:, j], pq, rest, t[j + 1] - t[j], stats)
-                j += 1
-                if (not np.all(np.isfinite(X[:, j]))
-                        or _first_event(system, X, t, k, j, rest, pv, qv) is not None
-                        or stats.get("rk4_fallback_intervals", 0) > fb0):
-                    break
-            last = j
+            c = _segment(k, n, len(t) - 1, rest)
+            last = min(k + c, n)
+            h = t[k + c] - t[k] if k + c < len(t) else c * step
+            try:
+                X[:, k + 1:last + 1] = integ.run(X[:, k], pq, rest, h, c, stats)[:, :last - k]
+            except _IntegratorFailure as exc:
+                last = _after_failure(system, integ, X, t, k, last, n, pq, pv, qv, rest, stats,
+                                      exc)
         stats["segments"] += 1
         _project(system, X[:, k + 1:last + 1], rest)
         seg = X[:, k + 1:last + 1]
@@ -868,6 +925,43 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
         if len(stats["impacts"]) + len(stats["liftoffs"]) > 20000:
             raise SolverError("more than 20000 surface events: the run chatters on the surface")
     return rest
+
+
+def _segment(k: int, n: int, n_run: int, rest: np.ndarray) -> int:
+    """Output samples of the next integrator call from sample k (window end n, run length
+    n_run): a cached size, so that no CVODES object is built per odd remainder.
+
+    - the first flying segment of a run is the whole horizon (up to FIRST_SEGMENT samples) in
+      one call: a run without events costs one integrator call;
+    - after an event, the rest of the run in one call of that same whole-horizon integrator
+      if it overshoots the end by at most a quarter (the overshoot is discarded; it replaces
+      a cascade of 2000/1000/500/... calls, each restarting CVODES);
+    - otherwise at most SEGMENT samples (REST_SEGMENT while a body rests): what follows an
+      event in a segment is discarded, this bounds that work."""
+    r = n - k
+    if rest.any():
+        return _chunk(min(r, REST_SEGMENT))
+    if n_run <= FIRST_SEGMENT and (k == 0 and r == n_run or r <= n_run <= r + max(50, r // 4)):
+        return n_run
+    return _chunk(min(r, SEGMENT))
+
+
+def _after_failure(system: System, integ: "Integrator", X: np.ndarray, t: np.ndarray, k: int,
+                   last: int, n: int, pq: np.ndarray, pv: np.ndarray, qv: np.ndarray,
+                   rest: np.ndarray, stats: dict[str, Any], exc: Exception) -> int:
+    """A failed segment call: CVODES is redone interval by interval (RK4 only where CVODES
+    cannot pass) up to the first trouble spot or event; returns the last filled sample."""
+    if integ.opts.method != "cvodes":
+        raise _locate_failure(integ, X, t, k, n, pq, rest, str(exc)) from None
+    j, fb0 = k, stats.get("rk4_fallback_intervals", 0)
+    while j < last:
+        X[:, j + 1] = integ.run_safe(X[:, j], pq, rest, t[j + 1] - t[j], stats)
+        j += 1
+        if (not np.all(np.isfinite(X[:, j]))
+                or _first_event(system, X, t, k, j, rest, pv, qv) is not None
+                or stats.get("rk4_fallback_intervals", 0) > fb0):
+            break
+    return j
 
 
 def _project(system: System, Xs: np.ndarray, rest: np.ndarray) -> None:
@@ -1282,7 +1376,7 @@ class BatchResult:
 
 def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                    samples: Mapping[str, Sequence[float]], overrides: Sequence[str] | None = None,
-                   *, threads: int = 2, chunk: int = 250, progress: bool = True,
+                   *, threads: int = 2, chunk: int = 32, progress: bool = True,
                    signals: Sequence[str] = BATCH_SIGNALS) -> BatchResult:
     """Simulate one scenario for many parameter sets in mapped CasADi calls.
 
@@ -1322,86 +1416,128 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
         for i in ({0, N - 1} | set(range(0, N, max(1, N // 20)))):
             sc.params.override({k: float(PV[i, pnames.index(k)]) for k in vary})
     n = int(round(t_end / dt))
+    if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
+        raise InputError(f"[simulation] t_end = {t_end:g} s is not a multiple of dt = {dt:g} s")
     t = np.linspace(0.0, t_end, n + 1)
     nx = system.nx
-    X = np.empty((N, nx, n + 1))
-    R = np.zeros((N, 2, n + 1))
-    rests = np.zeros((N, 2))
-    x0_map = system.x0_fun.map(N)
-    X[:, :, 0] = np.array(x0_map(PV.T, QV.T)).T
-    for i in range(N):
-        rests[i] = initial_modes(system, X[i, :, 0], PV[i], QV[i])
-    R[:, :, 0] = rests
+    X0 = np.array(system.x0_fun.map(N)(PV.T, QV.T)).T
     stats: dict[str, Any] = {"integrator": opts.method, "rtol": opts.rtol, "atol": opts.atol,
-                             "n_steps": 0, "n_rhs_evals": 0, "impacts": [], "liftoffs": [],
-                             "segments": 0, "threads": threads, "serial_segments": 0}
+                             "n_steps": None, "n_rhs_evals": None, "threads": threads,
+                             "serial_segments": 0}
     per_sample: list[dict[str, Any]] = [{"n_steps": 0, "n_rhs_evals": 0, "impacts": [],
                                          "liftoffs": [], "segments": 0} for _ in range(N)]
-    # windows of SEGMENT samples, not the whole horizon: a sample that falls back onto the
-    # water is integrated on below it (free flight) until the window ends, which costs more
-    # than the CVODES restarts (Run 4, 200 sets: 6000-sample windows 2.35 s, 2000: 1.49 s,
-    # 1000: 1.22 s, 500: 1.20 s)
-    win = 1000
+    # one window over the whole horizon (up to FIRST_SEGMENT samples): the ODE freezes once
+    # a body is past its surface (FREEZE_DEPTH), so a sample that falls back onto the water
+    # costs the mapped call little after its impact, and _advance goes on from the event
+    win = n if n <= FIRST_SEGMENT else SEGMENT
     windows = [(k, min(n, k + win)) for k in range(0, n, win)]
+    chunk = max(1, int(chunk))
     chunks = [(a, min(N, a + chunk)) for a in range(0, N, chunk)]
-    t0 = time.perf_counter()
-    maps: dict[tuple[int, int], ca.Function] = {}
-    with Progress(len(windows) * len(chunks), f"batch {sc.name} x{N}") as bar:
-        for k, last in windows:
-            F = integ.function(last - k)
-            for a, b in chunks:
-                m = b - a
-                key = (last - k, m)
-                if key not in maps:
-                    maps[key] = F.map(m, "thread", threads)
-                P = np.hstack([PV[a:b], QV[a:b], rests[a:b], np.full((m, 1), t[last] - t[k])])
-                try:
-                    # outputs of the mapped samples are concatenated: (nx, m * (last - k))
-                    Y = _fast_call(maps[key], {0: X[a:b, :, k].T, 2: P.T}, 0)
-                    Y = Y.reshape(nx, m, last - k)
-                    ok = True
-                except RuntimeError:
-                    ok = False
-                for i in range(a, b):
-                    if ok:
-                        X[i, :, k + 1:last + 1] = Y[:, i - a, :]
-                    redo = (not ok) or (not np.all(np.isfinite(X[i, :, k + 1:last + 1]))) or \
-                        _first_event(system, X[i], t, k, last, rests[i], PV[i], QV[i]) is not None
-                    if redo:
-                        stats["serial_segments"] += 1
-                        try:
-                            rests[i] = _advance(system, integ, X[i], R[i], t, k, last, rests[i],
-                                                PV[i], QV[i], per_sample[i])
-                        except SolverError:
-                            X[i, :, k + 1:] = np.nan
-                            rests[i] = rests[i]
-                    else:
-                        R[i, :, k + 1:last + 1] = rests[i][:, None]
-                bar.update()
-    stats["wall_time_s"] = time.perf_counter() - t0
-    stats["n_steps"] = stats["n_rhs_evals"] = None      # not reported by mapped CVODES calls
-    stats["impacts"] = int(sum(len(s["impacts"]) for s in per_sample))
-    stats["liftoffs"] = int(sum(len(s["liftoffs"]) for s in per_sample))
-    # per-sample metrics of the key signals
     names = system.signal_names
     want = [s for s in signals if s in names]
     sub = system.signal_subset(want).map("signals_sub_map", "serial", n + 1, [1, 2], [])
+    # the metrics' signals cost as much as the integration in CasADi's VM (3.5 ms per Run-4
+    # sample); compiled to C 0.6 ms, bit-identical (gcc ~0.1 s once, cached on disk)
+    stats["signals_eval"] = "casadi-vm"
+    if N >= COMPILE_MIN_SAMPLES:
+        sub, stats["signals_eval"] = _compiled(sub, "batch_signals")
     cols: dict[str, list[float]] = {}
-    for i in range(N):
-        if not np.all(np.isfinite(X[i])):
-            for s in want:
-                for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
-                    cols.setdefault(f"{s}.{mk}", []).append(math.nan)
-            for e in system.energy_names:
-                cols.setdefault(f"energy.{e}", []).append(math.nan)
-            continue
-        Yi = _fast_call(sub, {0: X[i], 1: PV[i], 2: QV[i], 3: R[i]})
-        for j, s in enumerate(want):
-            info = stepinfo(t, Yi[j], reference=system.references.get(s))
-            for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
-                cols.setdefault(f"{s}.{mk}", []).append(info[mk])
-        for e, j in zip(system.energy_names, system.energy_index):
-            cols.setdefault(f"energy.{e}", []).append(float(X[i, j, -1]))
+    maps: dict[tuple[int, int], ca.Function] = {}
+    # Thread map or a serial loop of buffer calls: CasADi's thread map is slower than the loop
+    # when the second core is busy (measured 3.2 against 2.2 ms per Run-4 sample on the shared
+    # machine), so the first two chunks measure both and the faster is used for the rest
+    # (same integrator, same inputs: identical results).
+    mode = "serial" if threads <= 1 or len(chunks) < 3 else "calibrate"
+    timing: dict[str, float] = {}
+    t_int = t_metrics = 0.0
+
+    def run_chunk(a: int, b: int, how: str) -> tuple[np.ndarray, np.ndarray]:
+        m = b - a
+        Xc = np.empty((m, nx, n + 1))
+        Rc = np.zeros((m, 2, n + 1))
+        Xc[:, :, 0] = X0[a:b]
+        rc = np.array([initial_modes(system, X0[i], PV[i], QV[i]) for i in range(a, b)])
+        Rc[:, :, 0] = rc
+        for k, last in windows:
+            w = last - k
+            F = integ.function(w)
+            P = np.hstack([PV[a:b], QV[a:b], rc, np.full((m, 1), t[last] - t[k])])
+            ok = np.ones(m, bool)
+            if how == "thread":
+                key = (w, m)
+                if key not in maps:
+                    maps[key] = F.map(m, "thread", threads)
+                try:
+                    # outputs of the mapped samples are concatenated: (nx, m * w)
+                    Y = _fast_call(maps[key], {0: Xc[:, :, k].T, 2: P.T}, 0)
+                    Xc[:, :, k + 1:last + 1] = Y.reshape(nx, m, w).transpose(1, 0, 2)
+                except RuntimeError:
+                    ok[:] = False
+            else:
+                for j in range(m):
+                    try:
+                        Xc[j, :, k + 1:last + 1] = _fast_call(F, {0: Xc[j, :, k], 2: P[j]}, 0)
+                    except RuntimeError:
+                        ok[j] = False
+            for j in range(m):
+                i = a + j
+                failed = (not ok[j]) or (not np.all(np.isfinite(Xc[j, :, k + 1:last + 1])))
+                if failed or _first_event(system, Xc[j], t, k, last, rc[j], PV[i],
+                                          QV[i]) is not None:
+                    stats["serial_segments"] += 1
+                    try:
+                        # an event: the mapped samples up to it are kept and checked by
+                        # _advance, which goes on from the event (a failure: from k)
+                        rc[j] = _advance(system, integ, Xc[j], Rc[j], t, k, last, rc[j], PV[i],
+                                         QV[i], per_sample[i], filled=None if failed else last)
+                    except SolverError:
+                        Xc[j, :, k + 1:] = np.nan
+                else:
+                    Rc[j, :, k + 1:last + 1] = rc[j][:, None]
+        return Xc, Rc
+
+    t0 = time.perf_counter()
+    with Progress(len(chunks), f"batch {sc.name} x{N}",
+                  delay=1.0 if progress else math.inf) as bar:
+        for ci, (a, b) in enumerate(chunks):
+            how = mode
+            if mode == "calibrate":
+                how = "thread" if ci == 0 else "serial"
+            tc = time.perf_counter()
+            Xc, Rc = run_chunk(a, b, how)
+            dt_c = time.perf_counter() - tc
+            t_int += dt_c
+            if mode == "calibrate":
+                timing[how] = dt_c / (b - a)
+                if ci == 1:
+                    mode = min(timing, key=timing.get)
+            tm = time.perf_counter()
+            for j in range(b - a):
+                i = a + j
+                if not np.all(np.isfinite(Xc[j])):
+                    for s_ in want:
+                        for mk in ("final", "max", "t_max", "min", "overshoot_pct",
+                                   "settling_time"):
+                            cols.setdefault(f"{s_}.{mk}", []).append(math.nan)
+                    for e in system.energy_names:
+                        cols.setdefault(f"energy.{e}", []).append(math.nan)
+                    continue
+                Yi = _fast_call(sub, {0: Xc[j], 1: PV[i], 2: QV[i], 3: Rc[j]})
+                for jj, s_ in enumerate(want):
+                    info = stepinfo(t, Yi[jj], reference=system.references.get(s_))
+                    for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
+                        cols.setdefault(f"{s_}.{mk}", []).append(info[mk])
+                for e, jj in zip(system.energy_names, system.energy_index):
+                    cols.setdefault(f"energy.{e}", []).append(float(Xc[j, jj, -1]))
+            t_metrics += time.perf_counter() - tm
+            bar.update()
+    stats["wall_time_s"] = t_int
+    stats["metrics_time_s"] = t_metrics
+    stats["parallel"] = (f"thread map x{threads}" if mode == "thread" else "serial loop") + (
+        "" if not timing else " (measured per sample: " + ", ".join(
+            f"{k_} {v * 1e3:.2f} ms" for k_, v in timing.items()) + ")")
+    stats["impacts"] = int(sum(len(s_["impacts"]) for s_ in per_sample))
+    stats["liftoffs"] = int(sum(len(s_["liftoffs"]) for s_ in per_sample))
     cols["impacts"] = [len(s["impacts"]) for s in per_sample]
     vals = np.column_stack([PV[:, pnames.index(k)] if k in pnames
                             else QV[:, system.q_names.index(k)] for k in keys])
