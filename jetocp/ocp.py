@@ -36,7 +36,7 @@ __all__ = [
     "optimise_trajectory", "resimulate", "check_feasible", "codesign_grid", "METHODS",
     "INTEGRATORS", "SCHEMES", "OBJECTIVES", "MODELS", "compare_with_simulation",
     "settling_time", "sizing_at_hover", "sizing_ok", "optimise", "load_ocp_scenario",
-    "OCP_TABLES",
+    "OCP_TABLES", "comparison_run",
 ]
 
 METHODS = ("multiple_shooting", "collocation")
@@ -370,8 +370,58 @@ def _cruise(params: Parameters, z: float, v: float) -> tuple[float, float]:
     return steady.cruise_from_speed(params, z, v)
 
 
+#: Collocation of degree <= 2: z_c − z_min >= −θ·((z_k − z_min) + (z_k+1 − z_min)) (_build).
+Z_COLL_THETA = 0.5
+
 # ---------------------------------------------------------------------------------------------
-def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None = None) -> None:
+_FF_STEPS = 200
+_FF_CACHE: dict[Any, ca.Function] = {}
+
+
+def _full_throttle(params: Parameters) -> ca.Function:
+    """(y0 = [z, v_z, t], a = [ṁ0, rate, cap, dt], p) -> the 1D free-flight climb at full throttle,
+    ṁ(t) = min(ṁ0 + rate·t, cap), by RK4 (_FF_STEPS steps of dt): a bound on how fast any flow
+    profile that respects the rate and flow limits can climb. Cached per convention set."""
+    key = params.model
+    if key not in _FF_CACHE:
+        rhs = models(params).dynamics("jetpack_1d_free")
+        y, a, p = ca.SX.sym("y", 3), ca.SX.sym("a", 4), ca.SX.sym("p", len(numeric_names()))
+
+        def f(yy: Any) -> Any:
+            md = ca.fmin(a[0] + a[1] * yy[2], a[2])
+            return ca.vertcat(rhs(x=yy[:2], u=md, p=p)["xdot"], 1.0)
+        dt = a[3]
+        k1 = f(y)
+        k2 = f(y + dt / 2 * k1)
+        k3 = f(y + dt / 2 * k2)
+        k4 = f(y + dt * k3)
+        step = ca.Function("ff_step", [y, a, p], [y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
+        _FF_CACHE[key] = step.mapaccum("ff", _FF_STEPS)
+    return _FF_CACHE[key]
+
+
+def flow_floor(params: Parameters, spec: OCPSpec) -> float:
+    """The lower flow bound the NLP uses: ``spec.mdot_min``, raised to a tiny positive flow where
+    the preset's hydraulics are undefined at ṁ = mdot_min (the Colebrook friction of the default
+    preset is NaN below Re ≈ 1, i.e. ṁ ≲ 1e-4 kg/s): 10× the smallest power of ten at which the
+    pump power is finite at the start, final and lowest altitudes. The thrust of such a flow is
+    negligible (ṁ·vj ≈ 1e-6 N at 1e-3 kg/s), so the optimum is unchanged in every digit reported."""
+    M, p = models(params), params.vector()
+    zs = sorted({0.0, float(spec.z0), float(spec.z_f), float(max(spec.z_min, 0.0))})
+
+    def finite(m: float) -> bool:
+        return all(math.isfinite(float(M.hydraulics(mdot=m, z=z, v_i=0, p=p)["P_hyd"]))
+                   for z in zs)
+    if finite(spec.mdot_min):
+        return spec.mdot_min
+    for k in range(-8, 1):
+        if finite(10.0 ** k):
+            return max(spec.mdot_min, 10.0 ** (k + 1))
+    return spec.mdot_min
+
+
+def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None = None,
+                   codesign: CodesignSpec | None = None) -> None:
     """Reject problems that cannot have a solution, naming the constraint that makes them
     impossible (decided from the steady states and the bounds before any solve)."""
     if tr is not None and tr.N < 2:
@@ -427,6 +477,8 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
             raise InputError(f"end state unreachable: climbing to z_f = {spec.z_f:g} m needs a "
                              f"flow above the hover flow {mf:.2f} kg/s, but the flow is capped at "
                              f"{cap:.2f} kg/s (mdot_max_kg_s / jet_velocity_max_m_s)")
+        if codesign is None and spec.mdot_rate_max > 0:
+            _check_climb_time(params, spec, m0, cap, what0)
     if spec.mdot_rate_max <= 0 and abs(mf - m0) > 0:
         raise InputError(f"end state unreachable: mdot_rate_max_kg_s2 = 0 but the flow must "
                          f"change from {m0:.2f} to {mf:.2f} kg/s")
@@ -444,6 +496,29 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                              f"° > alpha_max_deg = {math.degrees(spec.alpha_max):g}")
         if spec.end == "cruise" and spec.v_f > spec.v_max:
             raise InputError(f"[ocp] v_f_m_s = {spec.v_f:g} > v_max_m_s = {spec.v_max:g}")
+
+
+def _check_climb_time(params: Parameters, spec: OCPSpec, m0: float, cap: float,
+                      what0: str) -> None:
+    """T_max too short for the climb: even at full throttle (ṁ ramped from the start flow at
+    mdot_rate_max up to the flow cap, no need to stop) the pack is below z_f at 1.1·T_max.
+    The 10 % margin keeps this a safe rejection (drag, the hose-water weight and the need to
+    arrive at rest only make a real climb slower); closer cases are left to IPOPT (exit 3)."""
+    z_start = spec.z0 if spec.start == "hover" else 0.0
+    horizon = 1.1 * spec.T_max
+    F = _full_throttle(params)
+    Y = np.array(F([z_start, 0.0, 0.0], [m0, spec.mdot_rate_max, cap, horizon / _FF_STEPS],
+                   params.vector()))
+    z = Y[0]
+    if not np.all(np.isfinite(z)):
+        return                                   # no verdict: leave it to the solver
+    if z[-1] < spec.z_f:
+        raise InputError(
+            f"end state unreachable: T_max_s = {spec.T_max:g} is too short to climb to "
+            f"z_f = {spec.z_f:g} m — even at full throttle from the {what0} (ṁ ramped at "
+            f"mdot_rate_max_kg_s2 = {spec.mdot_rate_max:g} up to {cap:.2f} kg/s, without "
+            f"stopping) the pack reaches only z = {max(z[-1], z_start):.2f} m after "
+            f"{horizon:.3g} s")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -620,7 +695,7 @@ class TrajectoryProblem:
         self.spec = spec or OCPSpec()
         self.tr = transcription or Transcription()
         self.codesign = codesign
-        check_feasible(params, self.spec, self.tr)
+        check_feasible(params, self.spec, self.tr, codesign)
         self.model = _augmented(params, self.spec.model)
         self._solvers: dict[bool, Any] = {}
         t0 = time.perf_counter()
@@ -728,7 +803,36 @@ class TrajectoryProblem:
                 Xnext = Xnext + Dc[j] * Xcs[:, cols]
             g_blocks.append(("collocation", ca.vec(ca.vertcat(*coll))))
             g_blocks.append(("continuity", ca.vec(Xs[:, 1:] - Xnext)))
-            Bw = np.tile(B[1:], N)
+            if d <= 2:
+                # Degree <= 2: the altitude bound at the collocation points is relaxed in
+                # proportion to the height of the interval's nodes above z_min (exact at the
+                # nodes):  z_c − z_min >= −θ·((z_k − z_min) + (z_k+1 − z_min)).
+                # A quadratic cannot follow a lift-off from rest (z ~ t³): it dips below z(0)
+                # at the first collocation point (z(τ1) = k τ1² (1/2 − τ2) < 0), so the exact
+                # bound delayed the take-off by a whole interval (+0.35 % energy with Legendre,
+                # +0.63 % with Radau at N = 100). A wait on the surface (both nodes at z_min)
+                # keeps the exact bound. Degree >= 3 represents the cubic and keeps the plain
+                # bound (relaxing it there lets the optimum dip under the surface between the
+                # nodes, where the free-flight mass m(z) is lighter, and made fixed-T waits
+                # degenerate). The re-simulation, with the water surface, checks between nodes.
+                iz = mdl.iz
+                zk = ca.reshape(ca.repmat(Xs[iz, :N], d, 1), 1, d * N)
+                zk1 = ca.reshape(ca.repmat(Xs[iz, 1:], d, 1), 1, d * N)
+                g_blocks.append(("altitude_collocation",
+                                 ca.vec(Xcs[iz, :] + Z_COLL_THETA * (zk + zk1))))
+            # energy quadrature on the collocation points alone: their own interpolatory rule
+            # (Gauss or Radau weights). Interpolating through τ = 0 too (weights B) would drop
+            # B[0], which is zero for Legendre and for Radau with d >= 2 but 1/2 for Radau d = 1
+            # (implicit Euler): it halved the energy there.
+            Bq = np.zeros(d)
+            for j in range(d):
+                lj = np.poly1d([1.0])
+                for r in range(d):
+                    if r != j:
+                        lj = np.poly1d(np.convolve(lj, np.poly1d([1, -tau[r + 1]]))
+                                       / (tau[j + 1] - tau[r + 1]))
+                Bq[j] = np.polyint(lj)(1.0)
+            Bw = np.tile(Bq, N)
             E_scaled = h * ca.mtimes(q_all, ca.DM(Bw))
         # boundary equilibria
         b = _boundary(self.params, spec)
@@ -819,7 +923,10 @@ class TrajectoryProblem:
         fails (the failure is then retried once from the initial guess)."""
         if kind in self._solvers:
             return self._solvers[kind]
-        opts: dict[str, Any] = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+        # show_eval_warnings off: IPOPT handles a NaN at a trial point by backtracking; CasADi's
+        # per-evaluation warnings would flood the terminal without telling the user anything
+        opts: dict[str, Any] = {"print_time": False, "show_eval_warnings": False,
+                                "ipopt.print_level": 0, "ipopt.sb": "yes",
                                 "ipopt.tol": self.tr.tol, "ipopt.max_iter": self.tr.max_iter}
         if kind == "primary":
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
@@ -846,7 +953,7 @@ class TrajectoryProblem:
             elif n.startswith("v_"):
                 lo[i], hi[i] = -spec.v_max, spec.v_max
             elif n == "mdot":
-                lo[i], hi[i] = spec.mdot_min, spec.mdot_max
+                lo[i], hi[i] = flow_floor(params, spec), spec.mdot_max
             elif n == "alpha":
                 lo[i], hi[i] = -spec.alpha_max, spec.alpha_max
         ulim = np.array([spec.mdot_rate_max, spec.alpha_rate_max, spec.psi_rate_max][:nu])
@@ -858,8 +965,13 @@ class TrajectoryProblem:
             arr[m0, 0] = b.x0[m0]
             arr[mf, N] = b.xf[mf]
         xs, us = self._xs, self._us
+        # degree <= 2: z >= z_min at the collocation points is the row block
+        # 'altitude_collocation' (see _build) instead of a bound
+        lo_c = lo.copy()
+        if any(name == "altitude_collocation" for name, _ in self._g_blocks):
+            lo_c[names.index("z")] = -np.inf
         lbx = [np.array([spec.T_min / self._Ts]), (Xlo / xs[:, None]).ravel(order="F"),
-               np.tile(-ulim / us, N), np.tile(lo / xs, d * N)]
+               np.tile(-ulim / us, N), np.tile(lo_c / xs, d * N)]
         ubx = [np.array([spec.T_max / self._Ts]), (Xhi / xs[:, None]).ravel(order="F"),
                np.tile(ulim / us, N), np.tile(hi / xs, d * N)]
         if nd:
@@ -870,6 +982,10 @@ class TrajectoryProblem:
             if name == "jet_velocity":
                 lbg.append(np.full(n, -np.inf))
                 ubg.append(np.full(n, spec.jet_velocity_max / 10.0))
+            elif name == "altitude_collocation":
+                iz = self.model.iz
+                lbg.append(np.full(n, spec.z_min * (1 + 2 * Z_COLL_THETA) / self._xs[iz]))
+                ubg.append(np.full(n, np.inf))
             elif name == "pump_power":
                 lbg.append(np.full(n, -np.inf))
                 ubg.append(np.full(n, spec.power_max / self._P_ref))
@@ -979,7 +1095,7 @@ class TrajectoryProblem:
         if self._structure(spec, cd) != self._structure(self.spec, self.codesign):
             raise InputError("the change is structural (model/start/end/path limit/co-design/"
                              "objective type): build a new TrajectoryProblem")
-        check_feasible(params, spec, self.tr)
+        check_feasible(params, spec, self.tr, cd)
         bnd = self._bounds(params, spec, cd)
         args: dict[str, Any] = dict(lbx=bnd["lbx"], ubx=bnd["ubx"], lbg=bnd["lbg"],
                                     ubg=bnd["ubg"], p=bnd["p"])
@@ -1325,8 +1441,10 @@ def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02) -> dic
            "final_z_m": float(z[k][-1]), "initial_mass_flow_kg_s": float(md[0])}
     opt = {"energy_J": res.energy_J, "time_s": res.final_time_s,
            "peak_power_W": res.peak_power_W, "peak_mass_flow_kg_s": res.peak_mass_flow_kg_s}
+    # z_f = 0 (hover on the surface): the closed loop may use no energy at all
     out: dict[str, Any] = {"pid": pid, "optimal": opt,
-                           "saving_pct": 100 * (E_pid - res.energy_J) / E_pid}
+                           "saving_pct": 100 * (E_pid - res.energy_J) / E_pid if E_pid > 0
+                           else None}
     if settled and spec.T_min <= t_end:
         fixed = spec.replace(T_min=t_end, T_max=t_end, T_guess=t_end)
         try:
@@ -1338,9 +1456,29 @@ def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02) -> dic
                 "status": r2.status, "energy_J": r2.energy_J, "time_s": r2.final_time_s,
                 "peak_power_W": r2.peak_power_W, "peak_mass_flow_kg_s": r2.peak_mass_flow_kg_s,
                 "resim_final_error": r2.resim_final_error}
-            if r2.success:
+            if r2.success and E_pid > 0:
                 out["saving_same_time_pct"] = 100 * (E_pid - r2.energy_J) / E_pid
     return out
+
+
+def comparison_run(path: Any, params: Parameters, spec: OCPSpec) -> Any:
+    """The closed-loop run of ``[compare] simulation`` flown with the same start and end as the
+    optimisation: the OCP's parameters (preset, conventions, every numeric parameter and
+    ``--set``) replace the simulation scenario's, and an altitude controller's reference
+    (``jetpack.inputs.mdot.reference``) is set to ``z_f`` — otherwise ``--set ocp.z_f_m=5`` or
+    ``--set preset=default`` would compare against a PID flying to another altitude or plant."""
+    from .scenario import load_toml
+    from .simulate import load_sim_scenario, simulate
+    doc = load_toml(path)
+    ctl = doc.get("jetpack", {}).get("inputs", {}).get("mdot", {})
+    ov = []
+    if (spec.end == "hover" and isinstance(ctl, dict) and ctl.get("measure") == "z"
+            and isinstance(ctl.get("reference"), (int, float))
+            and not isinstance(ctl.get("reference"), bool)):
+        ov.append(f"jetpack.inputs.mdot.reference={float(spec.z_f)!r}")
+    ssc = load_sim_scenario(path, ov)
+    ssc.params = params
+    return simulate(ssc)
 
 
 # --- scenarios ----------------------------------------------------------------------------------
@@ -1441,13 +1579,16 @@ def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult
     sc, spec, tr, cd = cfg["scenario"], cfg["spec"], cfg["transcription"], cfg["codesign"]
     sim = None
     if "path" in cfg["compare"]:
-        from .simulate import simulate
-        sim = simulate(str(cfg["compare"]["path"]), cfg["param_overrides"])
+        sim = comparison_run(cfg["compare"]["path"], sc.params, spec)
     res = optimise_trajectory(sc.params, spec, tr, cd,
                               guess_sim=sim if spec.guess == "simulation" else None,
                               mesh_check=cfg["mesh_check"])
     err = res.resim_final_error
     if err is None or not math.isfinite(err) or err > cfg["resim_tol"]:
+        why = res.verification.get("resim_message")
+        if why:
+            raise SolverError(f"verification failed: the re-simulation of the optimal control "
+                              f"stopped ({why}) (IPOPT: {res.status}); no result reported", res)
         raise SolverError(f"verification failed: the re-simulated final state misses the target "
                           f"by {err:.3g} > resim_tol = {cfg['resim_tol']:g} (IPOPT: "
                           f"{res.status}); refine the mesh (transcription.N)", res)

@@ -258,10 +258,34 @@ def test_non_converged_solve_is_a_failure_not_a_result():
 
 
 def test_infeasible_after_the_checks_is_reported_by_ipopt():
-    """T_max too short to climb 10 m (decidable only by solving): IPOPT says infeasible."""
+    """T = 2 s fixed: a full-throttle climb reaches 10 m in time, but not one that also stops
+    there (the minimum time is 2.517 s) — decidable only by solving: IPOPT says infeasible."""
     with pytest.raises(SolverError, match="Infeasible|Restoration|Maximum|Converged_To"):
-        optimise_trajectory(TH, OCPSpec(T_min=1.0, T_max=1.0, T_guess=1.0),
+        optimise_trajectory(TH, OCPSpec(T_min=2.0, T_max=2.0, T_guess=2.0),
                             Transcription(N=30, max_iter=300), mesh_check=False)
+
+
+def test_too_short_final_time_is_rejected_before_solving():
+    """T_max = 1 s: even the full-throttle climb (flow ramped at 50 kg/s² from the take-off
+    flow, never stopping) is below 10 m at 1.1 s. Independent check of that claim: with the
+    thrust of the highest flow reachable by then and the lightest mass, z(1.1 s) < 10 m."""
+    with pytest.raises(InputError) as ei:
+        TrajectoryProblem(TH, OCPSpec(T_min=1.0, T_max=1.0, T_guess=1.0), Transcription(N=30))
+    msg = str(ei.value)
+    for w in ("T_max_s = 1", "too short", "z_f = 10", "mdot_rate_max_kg_s2 = 50"):
+        assert w in msg
+    # the same full-throttle climb integrated independently (scipy DOP853 on the model RHS)
+    import re
+    from scipy.integrate import solve_ivp
+    from jetocp.models import models
+    rhs, p, m0 = models(TH).jetpack_1d_free, TH.vector(), steady.takeoff_mdot(TH)
+    sol = solve_ivp(lambda t, y: np.array(rhs(y, min(m0 + 50 * t, 116.0), p)[0]).ravel(),
+                    (0, 1.1), [0.0, 0.0], method="DOP853", rtol=1e-10, atol=1e-10)
+    z_reached = float(re.search(r"reaches only z = ([\d.]+) m", msg).group(1))
+    assert z_reached == pytest.approx(sol.y[0, -1], abs=0.01)
+    assert sol.y[0, -1] < 10
+    # the problem 10 % longer than the bound's horizon is not rejected by it
+    TrajectoryProblem(TH, OCPSpec(T_min=2.0, T_max=2.0, T_guess=2.0), Transcription(N=10))
 
 
 def test_pump_power_path_limit(canonical):
@@ -312,3 +336,54 @@ def test_sweep_chains_warm_starts_and_matches_fresh_solves(canonical):
     assert rm[0].energy_J < r.energy_J < rm[1].energy_J     # heavier costs more
     with pytest.raises(InputError, match="sweep key"):
         prob.sweep("altitude", [1.0])
+
+
+def test_low_degree_collocation_agrees_with_degree_3(canonical):
+    """Degree 2 (Legendre and Radau) used to land 0.35 % / 0.63 % high at N = 100: a quadratic
+    cannot follow the lift-off z ~ t³ and dipped below the surface bound at the first
+    collocation point, delaying the take-off by one interval. Radau degree 1 (implicit Euler)
+    dropped half of the energy quadrature (the τ = 0 weight)."""
+    _, ref = canonical
+    for scheme in ("legendre", "radau"):
+        r = TrajectoryProblem(TH, OCPSpec(), Transcription(N=100, degree=2, scheme=scheme)
+                              ).solve()
+        assert r.success, r.status
+        assert r.energy_J == pytest.approx(ref.energy_J, rel=1e-5), scheme
+        assert r.final_time_s == pytest.approx(ref.final_time_s, rel=1e-5)
+        assert r.resim_final_error < 1e-3
+        assert r.states["z"].min() >= -1e-7
+    r1 = TrajectoryProblem(TH, OCPSpec(), Transcription(N=100, degree=1, scheme="radau")
+                           ).solve()
+    # first order: the implicit-Euler states are off (the re-simulation says so, and the CLI
+    # would exit 3), but the energy is now the quadrature of the trajectory it found
+    P, t = r1.signals["pump_power_W"], r1.t
+    assert r1.energy_J == pytest.approx(np.sum(P[1:] * np.diff(t)), rel=1e-9)   # right rectangle
+    assert r1.energy_J == pytest.approx(ref.energy_J, rel=0.05)
+
+
+def test_fixed_time_wait_on_the_surface_still_converges_at_degree_2():
+    r = TrajectoryProblem(TH, OCPSpec(T_min=10.91, T_max=10.91, T_guess=10.91),
+                          Transcription(N=100, degree=2)).solve(verify=False)
+    assert r.success, r.status
+    assert r.states["z"].min() >= -1e-7
+
+
+def test_default_preset_near_zero_flow_is_well_defined():
+    """The default preset's Colebrook friction is NaN below Re ≈ 1 (ṁ ≲ 1e-4 kg/s); the mixed
+    objective with a 200 kg/s² pump coasts at almost zero flow. The NLP's flow floor keeps the
+    pump power defined, so IPOPT and the re-simulation succeed."""
+    from jetocp.models import models
+    from jetocp.ocp import flow_floor
+    D = default()
+    M = models(D)
+    assert not math.isfinite(float(M.hydraulics(mdot=0.0, z=5.0, v_i=0, p=D.vector())["P_hyd"]))
+    floor = flow_floor(D, OCPSpec())
+    assert 0 < floor <= 1e-2
+    assert math.isfinite(float(M.hydraulics(mdot=floor, z=5.0, v_i=0, p=D.vector())["P_hyd"]))
+    assert flow_floor(TH, OCPSpec()) == 0.0             # thesis: fixed f, nothing to guard
+    spec = OCPSpec(minimise="mixed", time_price=20e3, mdot_rate_max=200.0)
+    r = TrajectoryProblem(D, spec, Transcription(N=60)).solve()
+    assert r.success, r.status
+    assert r.states["mdot"].min() >= floor * (1 - 1e-6)
+    assert r.states["mdot"].min() < 0.1                  # it does coast at (almost) no flow
+    assert r.resim_final_error < 1e-3

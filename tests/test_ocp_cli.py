@@ -127,3 +127,33 @@ def test_preset_can_be_switched_with_set(tmp_path):
                  "--set", "verification.mesh_check=false"]) == 0
     r = json.loads((out / "result.json").read_text())
     assert r["preset"] == "default"
+
+
+@pytest.mark.parametrize("sets, z_f, preset", [
+    (["ocp.z_f_m=5"], 5.0, "thesis"),
+    (["preset=default"], 10.0, "default"),
+], ids=["altitude", "preset"])
+def test_pid_comparison_flies_the_same_start_end_and_plant(tmp_path, sets, z_f, preset):
+    """--set ocp.z_f_m / preset used to leave the PID run flying to its file's 10 m on its
+    file's preset, so the 'saving' compared different problems (default preset: 47.6 % instead
+    of 68.3 %)."""
+    from jetocp.ocp import optimise
+    from jetocp.steady import hover_mdot
+    r = optimise(str(SCEN / "takeoff_min_energy.toml"),
+                 sets + ["transcription.N=30", "verification.mesh_check=false"])
+    c, sim = r.extras["comparison"], r.extras["_sim"]
+    assert sim.scenario.params.name == preset == r.params.name
+    assert c["pid"]["settled"]
+    assert c["pid"]["final_z_m"] == pytest.approx(z_f, rel=0.02)
+    # the PID holds the same hover at the end: its flow is the hover flow of this plant at z_f
+    assert sim.signals["mdot_kg_s"][-1] == pytest.approx(hover_mdot(r.params, z_f), rel=1e-3)
+    assert 0 < c["saving_pct"] < 100
+
+
+def test_hover_on_the_surface_has_no_saving_to_divide_by(tmp_path):
+    out = tmp_path / "z0"
+    assert main(["optimise", str(SCEN / "takeoff_min_energy.toml"), "--out", str(out),
+                 "--no-figures", "--set", "ocp.z_f_m=0", "--set", "transcription.N=20",
+                 "--set", "verification.mesh_check=false"]) == 0
+    r = json.loads((out / "result.json").read_text())
+    assert r["final_time_s"] == pytest.approx(1.0)        # nothing to do: the shortest T

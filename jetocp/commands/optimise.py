@@ -69,10 +69,11 @@ def _print(res: Any, out: Path) -> None:
               f" -> {b['objective']:.1f} (co-design {g['codesign_gain_vs_grid_pct']:.2f} % "
               f"better)")
     c = res.extras.get("comparison")
-    if c:
+    if c and c["saving_pct"] is not None:
         line = (f"  vs PID ({c['pid']['scenario']}): energy {c['pid']['energy_J']:.0f} J over "
-                f"{c['pid']['time_s']:.2f} s -> optimal {c['optimal']['energy_J']:.0f} J "
-                f"({c['saving_pct']:.1f} % saved)")
+                f"{c['pid']['time_s']:.2f} s"
+                + ("" if c["pid"]["settled"] else " (NOT settled at the target: whole run)")
+                + f" -> optimal {c['optimal']['energy_J']:.0f} J ({c['saving_pct']:.1f} % saved)")
         if "saving_same_time_pct" in c:
             line += (f"; same duration: {c['optimal_same_time']['energy_J']:.0f} J "
                      f"({c['saving_same_time_pct']:.1f} % saved)")
