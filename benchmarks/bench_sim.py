@@ -165,7 +165,9 @@ def main() -> None:
             checked += 1
     t_sp_each = (time.perf_counter() - t0) / n_sp
     print(f"\nbatch of {N} parameter sets (m_dry 60-110 kg, kappa 1.05-1.2):")
-    print(f"  jetocp simulate_batch (mapped CVODES, 2 threads), total incl. metrics: "
+    print(f"  jetocp simulate_batch ({b.stats.get('parallel', 'mapped CVODES, 2 threads')}; "
+          f"metric signals: {b.stats.get('signals_eval', 'casadi-vm')})")
+    print(f"  jetocp total incl. building and metrics:                        "
           f"{t_batch:7.2f} s = {N / t_batch:8.1f} runs/s")
     print(f"  jetocp integration part:                                        "
           f"{t_batch_int:7.2f} s = {N / t_batch_int:8.1f} runs/s "
@@ -200,7 +202,8 @@ def batch_1d(N: int, n_sp: int, method: str) -> None:
         assert abs(sol.y[4, -1] / b.metrics["energy.pump_hydraulic_J"][i] - 1) < 1e-5
     t_sp = (time.perf_counter() - t0) / n_sp
     print(f"\nbatch of {N} 1D take-offs (scenarios/batch_montecarlo_mass_kappa.toml set-up, "
-          f"dt 0.01 s, 60 s; {b.stats['serial_segments']} serial segments):")
+          f"dt 0.01 s, 60 s; {b.stats['serial_segments']} serial segments; "
+          f"{b.stats.get('parallel', 'thread map')}):")
     print(f"  jetocp integration {t_int:6.2f} s = {N / t_int:7.1f} runs/s; incl. metrics "
           f"{t_total:6.2f} s = {N / t_total:7.1f} runs/s")
     print(f"  scipy {method} loop ({n_sp} sets measured, agreement 1e-4 m checked): "

@@ -273,7 +273,17 @@ def _located(exc: InputError, path: Path | None) -> InputError:
         re.search(r"([A-Za-z_][\w\[\]]*) = ", msg)
     if m and path.is_file():
         key = m.group(1).split(".")[-1].split("[")[0]
-        for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        lines = path.read_text(encoding="utf-8").splitlines()
+        # a dotted table path before the key ('jetpack.inputs.alpha.reference = 70'): search
+        # from that table's header, so a key that several tables have gets the right line
+        start = 0
+        pm = re.search(r"((?:[A-Za-z_]\w*\.)+)" + re.escape(key) + r"\b", msg)
+        if pm:
+            head = pm.group(1)[:-1]
+            start = next((i for i, ln in enumerate(lines)
+                          if re.match(rf'\s*\[+\s*{re.escape(head)}\s*\]', ln)), 0)
+        for i, line in list(enumerate(lines, start=1))[start:] + list(
+                enumerate(lines, start=1))[:start]:
             if re.match(rf'\s*"?{re.escape(key)}"?\s*=', line) or \
                     re.match(rf'\s*\[+[^\]]*\b{re.escape(key)}\s*\]', line) or \
                     re.search(rf'=\s*"{re.escape(m.group(1))}"', line):
@@ -408,11 +418,11 @@ def build_system(sc: Scenario) -> System:
                   for s in snames]
         k = {s: x[i] for i, s in enumerate(snames)}
         if b == "jetpack" and model != "1d" and "z" in init and init["z"] < 0:
-            raise InputError(f"{bw}.initial.z = {init['z']}: the pack starts on or above the "
-                             f"surface (z >= 0)")
+            raise InputError(f"{bw}.initial.z = {init['z']}: below the water: the pack must "
+                             f"start on or above the surface (z >= 0)")
         if b == "jetpack" and model == "1d" and init.get("z", 0) < 0:
-            raise InputError(f"{bw}.initial.z = {init['z']}: the pack starts on or above the "
-                             f"surface (z >= 0)")
+            raise InputError(f"{bw}.initial.z = {init['z']}: below the water: the pack must "
+                             f"start on or above the surface (z >= 0)")
         vh = [k[c] for c in ("v_x", "v_y") if c in k]
         if vh:
             k["v_xy"] = ca.sqrt(sum(c * c for c in vh) + SPEED_EPS ** 2)
@@ -476,8 +486,10 @@ def build_system(sc: Scenario) -> System:
                         == "constant" else None)
                     if rv is not None:
                         refs[_col(mcol, mu)] = float(rv)
-                        if not allow_unreach:
-                            _check_reach(params, b, mname, meas, float(rv), inputs, iw)
+                    if not allow_unreach:
+                        # every level a step/ramp/table reference holds is checked too
+                        for lv in ([rv] if rv is not None else _held_levels(r)):
+                            _check_reach(params, b, mname, meas, float(lv), inputs, iw)
                 s = 180 / math.pi if angle else 1.0
                 sig[_col(pre + iname + "_cmd", "deg" if angle else "kg/s")] = s * terms.unsaturated
             else:
@@ -670,6 +682,19 @@ def build_system(sc: Scenario) -> System:
                   references=refs, limits=lim_num, x0_fun=x0_f)
 
 
+def _held_levels(r: Any) -> list[float]:
+    """Levels a non-constant reference holds for a while (step initial/final, ramp
+    initial/final, table values); expressions are not checked. Types were validated already."""
+    if not isinstance(r, Mapping):
+        return []
+    kind = r.get("type")
+    keys = {"step": ("initial", "final"), "ramp": ("initial", "final")}.get(kind, ())
+    out = [r[k] for k in keys if isinstance(r.get(k), (int, float))]
+    if kind == "table" and isinstance(r.get("value"), list):
+        out += [v for v in r["value"] if isinstance(v, (int, float))]
+    return [float(v) for v in out if not isinstance(v, bool)]
+
+
 def _measure_unit(meas: Any) -> str | None:
     if not isinstance(meas, str):
         return None
@@ -711,6 +736,10 @@ def _check_reach(params: Parameters, body: str, mname: str, meas: str, ref: floa
                              f"hovering there needs {need:.1f} kg/s > hydraulics.mdot_max = "
                              f"{h.mdot_max:g} kg/s (set [simulation] "
                              f"allow_unreachable_reference = true to run it saturated)")
+        if ref > h.L:
+            raise InputError(f"{where}.reference = {ref:g} m: above the hose length "
+                             f"hydraulics.L = {h.L:g} m — the hose could not reach the pack (set "
+                             f"[simulation] allow_unreachable_reference = true to run it anyway)")
     elif meas in ("v_x", "v_xy", "v_fwd") and mname != "jetpack_1d" and ref > 0:
         zr = 10.0
         mspec = inputs.get("mdot", {})
@@ -746,6 +775,10 @@ def _options(sc: Scenario) -> tuple[float, float, IntegratorOptions]:
     t_end = get_number(sim, "t_end", where, lo=0, lo_open=True, hi=1e5, unit="s")
     dt = get_number(sim, "dt", where, min(0.05, t_end / 100), lo=0, lo_open=True, hi=t_end,
                     unit="s")
+    n = int(round(t_end / dt))
+    if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
+        raise InputError(f"{where}.dt = {dt:g} s: t_end = {t_end:g} s is not a multiple of it"
+                         f"{_dt_hint(t_end, dt)}")
     method = sim.get("integrator", "cvodes")
     if method not in INTEGRATORS:
         raise InputError(f"{where}.integrator = {method!r}: unknown"
@@ -758,6 +791,16 @@ def _options(sc: Scenario) -> tuple[float, float, IntegratorOptions]:
         max_num_steps=int(get_number(sim, "max_num_steps", where, 100000, lo=10, hi=1e8,
                                      integer=True)))
     return t_end, dt, o
+
+
+def _dt_hint(t_end: float, dt: float) -> str:
+    """' (e.g. dt = 0.05 s)': the round step (1, 2, 2.5, 5 x 10^k) nearest dt dividing t_end."""
+    cands = [m * 10.0 ** e for e in range(-6, 5) for m in (1, 2, 2.5, 5)]
+    ok = [c for c in cands if c <= t_end and abs(round(t_end / c) * c - t_end) <= 1e-9 * t_end]
+    if not ok:
+        return ""
+    best = min(ok, key=lambda c: abs(math.log(c / dt)))
+    return f" (e.g. dt = {best:g} s)"
 
 
 class Integrator:
@@ -1290,8 +1333,8 @@ def _default_plots(res: SimResult) -> dict[str, dict[str, Any]]:
 def plot_result(res: SimResult, out_dir: str | Path | None = None) -> list[Path]:
     """One PNG per [plots.<name>] table (``title``, ``signals`` = list of columns, one panel
     each; ``overlay`` = list of lists drawn on one panel, e.g. jetpack and AUV x)."""
-    import matplotlib
-    matplotlib.use("Agg")
+    # no matplotlib.use("Agg") here: it would hide figures in notebooks; headless,
+    # matplotlib falls back to Agg by itself, and the CLI selects it (commands/run.py)
     import matplotlib.pyplot as plt
     specs = res.scenario.tables.get("plots") or _default_plots(res)
     where = f"{res.scenario.raw.get('_where', 'scenario')} [plots]"
@@ -1374,6 +1417,69 @@ class BatchResult:
         return out
 
 
+def _q_doc_set(doc: dict[str, Any], qname: str, value: float) -> None:
+    """Write block parameter ``qname`` (System.q_names, e.g. 'jetpack.inputs.mdot.limits[0]',
+    'jetpack.inputs.mdot.reference.value') into a scenario document."""
+    import re
+    parts = qname.split(".")
+    node: Any = doc
+    for i, part in enumerate(parts):
+        m = re.fullmatch(r"(\w+)\[(\d+)\]", part)
+        last = i == len(parts) - 1
+        if m:
+            lst = node.get(m.group(1))
+            if isinstance(lst, list) and int(m.group(2)) < len(lst):
+                lst[int(m.group(2))] = value
+            return
+        nxt = node.get(part) if isinstance(node, dict) else None
+        if last or (not isinstance(nxt, dict) and parts[i + 1:] == ["value"]):
+            node[part] = value       # a plain number stands for {type = "constant", value}
+            return
+        if not isinstance(nxt, dict):
+            node[part] = nxt = {}
+        node = nxt
+
+
+def _validate_batch_sets(sc: Scenario, system: System, keys: Sequence[str], PV: np.ndarray,
+                         QV: np.ndarray) -> None:
+    """Validate the varied sets like --set would, naming the sample: parameters through
+    Parameters.override (every set up to 5000, beyond that the extremes of each key and 1000
+    spread sets: a single field's range is violated only at its extremes), block parameters
+    (gains, limits, references, initial states) by loading and building the scenario at the
+    extremes of each varied key (reach of the reference, z >= 0 at the start, N > 0, ...)."""
+    pnames = numeric_names()
+    N = PV.shape[0]
+    pk = [k for k in keys if k in pnames]
+    qk = [k for k in keys if k not in pnames]
+    ext: set[int] = set()
+    for k in keys:
+        col = PV[:, pnames.index(k)] if k in pnames else QV[:, system.q_names.index(k)]
+        ext |= {int(np.argmin(col)), int(np.argmax(col))}
+    if pk:
+        rows = set(range(N)) if N <= 5000 else ext | set(range(0, N, N // 1000))
+        for i in sorted(rows):
+            try:
+                sc.params.override({k: float(PV[i, pnames.index(k)]) for k in pk})
+            except InputError as exc:
+                raise InputError(f"batch sample {i}: {exc}") from None
+    if qk:
+        base = copy.deepcopy(sc.raw)
+        base.pop("_where", None)
+        for i in sorted(ext):
+            doc = copy.deepcopy(base)
+            for k in qk:
+                _q_doc_set(doc, k, float(QV[i, system.q_names.index(k)]))
+            for k in pk:
+                s_, f_ = k.split(".", 1)
+                doc.setdefault("params", {}).setdefault(s_, {})[f_] = float(
+                    PV[i, pnames.index(k)])
+            try:
+                build_system(load_sim_scenario(doc))
+            except InputError as exc:
+                vals = ", ".join(f"{k} = {QV[i, system.q_names.index(k)]:g}" for k in qk)
+                raise InputError(f"batch sample {i} ({vals}): {exc}") from None
+
+
 def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                    samples: Mapping[str, Sequence[float]], overrides: Sequence[str] | None = None,
                    *, threads: int = 2, chunk: int = 32, progress: bool = True,
@@ -1411,10 +1517,7 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
             raise InputError(f"batch: unknown key '{k}'"
                              f"{closest(k, pnames + system.q_names)} (a parameter "
                              f"'section.field' or a block parameter of this scenario)")
-    if any(k in pnames for k in keys):   # validate each varied parameter set like --set would
-        vary = [k for k in keys if k in pnames]
-        for i in ({0, N - 1} | set(range(0, N, max(1, N // 20)))):
-            sc.params.override({k: float(PV[i, pnames.index(k)]) for k in vary})
+    _validate_batch_sets(sc, system, keys, PV, QV)
     n = int(round(t_end / dt))
     if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
         raise InputError(f"[simulation] t_end = {t_end:g} s is not a multiple of dt = {dt:g} s")

@@ -65,13 +65,26 @@ def _f(spec: dict, k: str, key: str, where: str) -> float:
 
 def _read_table(path: str) -> dict[str, np.ndarray]:
     p = Path(path)
-    if not p.is_file():
+    if not p.exists():
         raise InputError(f"--table '{path}': not found")
-    with open(p, newline="", encoding="utf-8") as fh:
-        rows = list(csv.reader(fh))
+    if not p.is_file():
+        raise InputError(f"--table '{path}': not a file")
+    try:
+        with open(p, newline="", encoding="utf-8-sig") as fh:
+            rows = [r for r in csv.reader(fh) if r and any(c.strip() for c in r)]
+    except UnicodeDecodeError:
+        raise InputError(f"--table '{path}': not UTF-8 text (expected a CSV file)") from None
+    except (OSError, csv.Error) as exc:
+        raise InputError(f"--table '{path}': cannot be read as CSV ({exc})") from None
     if len(rows) < 2:
         raise InputError(f"--table '{path}': needs a header row and at least one data row")
     head = [h.strip() for h in rows[0]]
+    for j, h in enumerate(head):
+        if not h:
+            raise InputError(f"--table '{path}' line 1, column {j + 1}: empty header (expected "
+                             f"a key such as jetpack.m_dry)")
+        if head.count(h) > 1:
+            raise InputError(f"--table '{path}' line 1: column '{h}' appears twice")
     out: dict[str, list[float]] = {h: [] for h in head}
     for i, row in enumerate(rows[1:], start=2):
         if len(row) != len(head):
@@ -98,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
         if not isinstance(base, str):
             raise InputError(f"{where}: missing required key 'scenario' (the simulate scenario)")
         base_path = (path.parent / base) if not Path(base).is_absolute() else Path(base)
-        n = args.samples or doc.get("samples", 100)
+        n = args.samples if args.samples is not None else doc.get("samples", 100)
         seed = args.seed if args.seed is not None else doc.get("seed", 0)
         extra = doc.get("set", [])
         if not isinstance(extra, list) or not all(isinstance(s, str) for s in extra):
@@ -106,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         overrides = list(extra) + overrides
         vary = doc.get("vary", {})
     else:
-        base_path, n = path, args.samples or 100
+        base_path, n = path, args.samples if args.samples is not None else 100
         seed = args.seed if args.seed is not None else 0
         vary = {}
     if not isinstance(n, int) or isinstance(n, bool) or n < 1 or n > 10 ** 6:
@@ -119,18 +132,32 @@ def run(args: argparse.Namespace) -> int:
         if "=" not in item or ":" not in item.split("=", 1)[1]:
             raise InputError(f"--vary '{item}': expected KEY=LOW:HIGH, e.g. jetpack.m_dry=60:110")
         k, rngtxt = item.split("=", 1)
+        bounds = rngtxt.split(":")
+        if len(bounds) != 2:
+            raise InputError(f"--vary '{item}': expected exactly two numbers KEY=LOW:HIGH, got "
+                             f"{len(bounds)} fields")
         try:
-            lo, hi = (float(x) for x in rngtxt.split(":"))
+            lo, hi = (float(x) for x in bounds)
         except ValueError:
             raise InputError(f"--vary '{item}': LOW and HIGH must be numbers") from None
-        samples[k.strip()] = _draw({"dist": "uniform", "low": lo, "high": hi}, k.strip(), n,
-                                   rng, "--vary")
+        if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
+            raise InputError(f"--vary '{item}': expected finite LOW < HIGH")
+        if k.strip() in samples:
+            raise InputError(f"--vary '{item}': {k.strip()} is varied twice")
+        samples[k.strip()] = rng.uniform(lo, hi, n)
     if args.table:
-        samples.update(_read_table(args.table))
+        tab = _read_table(args.table)
+        both = sorted(set(tab) & set(samples))
+        if both:
+            raise InputError(f"--table '{args.table}': {', '.join(both)} also varied by the "
+                             f"batch file or --vary")
+        samples.update(tab)
     if not samples:
         raise InputError("nothing to vary: give a batch file with [vary.<key>], --vary "
                          "KEY=LOW:HIGH or --table FILE.csv")
     res = simulate_batch(base_path, samples, overrides, threads=args.threads)
+    import matplotlib
+    matplotlib.use("Agg")         # the CLI only writes PNGs (the library leaves the backend)
     out = Path(args.out) if args.out else Path("results") / f"batch_{path.stem}"
     with atomic_dir(out) as tmp:
         write_csv(tmp / "batch.csv", res.table())
@@ -151,8 +178,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _histograms(res: Any, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     keys = [k for k in ("z_m.max", "z_m.settling_time", "mdot_kg_s.max",
                         "energy.pump_hydraulic_J") if k in res.metrics]

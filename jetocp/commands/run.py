@@ -27,6 +27,9 @@ def run(args: argparse.Namespace) -> int:
     from ..simulate import simulate
     res = simulate(args.scenario, args.overrides)
     out = Path(args.out) if args.out else Path("results") / res.name
+    if not args.no_figures:
+        import matplotlib
+        matplotlib.use("Agg")     # the CLI only writes PNGs (the library leaves the backend)
     res.write(out, figures=not args.no_figures)
     st = res.stats
     print(f"{res.name}: {res.t.size} samples over {res.t[-1]:g} s, {st['integrator']} "

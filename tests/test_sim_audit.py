@@ -1,0 +1,134 @@
+"""Regression tests of the held-out audit: bad batch/table/--vary input, batch sets validated
+by sample, references beyond reach (hose length, step/table levels), dt hints, line numbers of
+keys that several tables share, and the library leaving the matplotlib backend alone."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from jetocp.cli import main
+from jetocp.errors import InputError
+from jetocp.simulate import simulate, simulate_batch
+
+SC = Path(__file__).resolve().parent.parent / "scenarios"
+RUN4 = SC / "model4_pid_2d.toml"
+MC = SC / "batch_montecarlo_mass_kappa.toml"
+
+
+def _err(capsys, argv, tmp_path) -> str:
+    out = tmp_path / "o"
+    assert main(argv + ["--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and not out.exists()
+    return err
+
+
+def test_batch_samples_zero_is_an_error_not_the_file_default(capsys, tmp_path):
+    assert "samples = 0" in _err(capsys, ["batch", str(MC), "--samples", "0"], tmp_path)
+    assert "samples = -1" in _err(capsys, ["batch", str(MC), "--samples", "-1"], tmp_path)
+
+
+@pytest.mark.parametrize("vary,words", [
+    (["jetpack.m_dry=60:110:5"], ["exactly two numbers", "3 fields"]),
+    (["jetpack.m_dry=110:60"], ["LOW < HIGH"]),
+    (["jetpack.m_dry=60:inf"], ["finite"]),
+    (["jetpack.m_dry=60:70", "jetpack.m_dry=80:90"], ["varied twice"]),
+])
+def test_batch_vary_malformed(capsys, tmp_path, vary, words):
+    argv = ["batch", str(RUN4), "--samples", "3"]
+    for v in vary:
+        argv += ["--vary", v]
+    err = _err(capsys, argv, tmp_path)
+    for w in words:
+        assert w in err
+
+
+@pytest.mark.parametrize("content,words", [
+    (b"jetpack.m_dry,jetpack.m_dry\n70,71\n80,81\n", ["appears twice"]),
+    (b"\xff\xfe\x00garbage\n", ["not UTF-8"]),
+    (b"jetpack.m_dry,jetpack.kappa\n70,1.1\n80\n", ["line 3", "1 values, expected 2"]),
+    (b"jetpack.m_dry\nabc\n", ["line 2", "'abc' is not a number"]),
+    (b"jetpack.m_dry\nnan\n", ["non-finite"]),
+    (b"", ["needs a header row"]),
+])
+def test_batch_bad_table(capsys, tmp_path, content, words):
+    t = tmp_path / "sets.csv"
+    t.write_bytes(content)
+    err = _err(capsys, ["batch", str(RUN4), "--table", str(t)], tmp_path)
+    for w in words:
+        assert w in err
+    assert "not a file" in _err(capsys, ["batch", str(RUN4), "--table", str(tmp_path)], tmp_path)
+
+
+def test_batch_validates_every_set_and_names_the_sample():
+    v = np.full(1000, 80.0)
+    v[537] = -5.0                       # not on any stride of the sets checked before
+    with pytest.raises(InputError, match=r"batch sample 537: jetpack.m_dry = -5"):
+        simulate_batch(RUN4, {"jetpack.m_dry": v}, ["simulation.t_end=1"], progress=False)
+
+
+@pytest.mark.parametrize("key,lo,hi,words", [
+    ("jetpack.initial.z", -5.0, 0.0, ["below the water", "z >= 0"]),
+    ("jetpack.inputs.mdot.reference.value", 5.0, 80.0, ["outside the actuator's reach"]),
+    ("jetpack.inputs.mdot.N", -1.0, 1.0, ["jetpack.inputs.mdot.N", "out of range"]),
+])
+def test_batch_validates_block_parameters(key, lo, hi, words):
+    with pytest.raises(InputError) as exc:
+        simulate_batch(RUN4, {key: np.linspace(lo, hi, 4)}, ["simulation.t_end=1"],
+                       progress=False)
+    assert "batch sample" in str(exc.value)
+    for w in words:
+        assert w in str(exc.value)
+
+
+@pytest.mark.parametrize("setting,words", [
+    ("jetpack.inputs.mdot.reference=14.0", None),                                  # reachable
+    ("jetpack.inputs.mdot.reference=16.0", ["above the hose length", "15 m"]),
+    ('jetpack.inputs.mdot.reference={type="step",time=5.0,initial=10.0,final=200.0}',
+     ["200 m", "outside the actuator's reach"]),
+    ('jetpack.inputs.mdot.reference={type="table",time=[0.0,5.0],value=[5.0,-1.0]}',
+     ["below the water surface"]),
+    ("jetpack.inputs.alpha.reference=70", ["70 m/s", "outside the actuator's reach",
+                                           "(line 32)"]),
+])
+def test_references_beyond_reach(setting, words):
+    ov = [setting, "simulation.t_end=1"]
+    if words is None:
+        assert simulate(RUN4, ov).final("z_m") >= 0.0
+        return
+    with pytest.raises(InputError) as exc:
+        simulate(RUN4, ov)
+    for w in words:
+        assert w in str(exc.value)
+    # allowed on request (Run 5 style): it runs
+    simulate(RUN4, ov + ["simulation.allow_unreachable_reference=true"])
+
+
+def test_dt_not_dividing_t_end_names_file_line_and_a_step(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(RUN4.read_text().replace("dt = 0.01", "dt = 0.07"))
+    with pytest.raises(InputError) as exc:
+        simulate(p)
+    msg = str(exc.value)
+    assert str(p) in msg and "dt = 0.07" in msg and "(line 11)" in msg and "0.05 s" in msg
+
+
+def test_out_is_a_file(capsys, tmp_path):
+    f = tmp_path / "afile"
+    f.write_text("x")
+    assert main(["run", str(RUN4), "--set", "simulation.t_end=1", "--out", str(f)]) == 2
+    assert "not a directory" in capsys.readouterr().err and f.read_text() == "x"
+
+
+def test_plot_leaves_the_matplotlib_backend_alone(tmp_path):
+    import matplotlib
+    before = matplotlib.get_backend()
+    matplotlib.use("svg")
+    try:
+        r = simulate(RUN4, ["simulation.t_end=1"])
+        paths = r.plot(tmp_path)
+        assert matplotlib.get_backend() == "svg" and all(p.stat().st_size > 0 for p in paths)
+    finally:
+        matplotlib.use(before)
