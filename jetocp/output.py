@@ -29,6 +29,10 @@ def atomic_dir(out: str | Path) -> Iterator[Path]:
     try:
         parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+        # mkdtemp makes 0700; the results directory should get the user's usual permissions
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
     except OSError as exc:
         raise InputError(f"--out '{out}': cannot write there ({exc.strerror})") from None
     if out.exists() and not out.is_dir():

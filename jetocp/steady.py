@@ -171,9 +171,37 @@ def _operating_point(params: Parameters, z: float, v: float, mdot: float, alpha:
     }
 
 
+def _finite_point(params: Parameters, z: float, v: float, mdot: float, alpha: float
+                  ) -> dict[str, Any]:
+    """The operating point, or an InputError when it overflows (absurd altitude, speed or size):
+    never a silent inf/NaN. (The weight ratio is legitimately +inf at z = 0.)"""
+    try:
+        op = _operating_point(params, z, v, mdot, alpha)
+    except (ZeroDivisionError, OverflowError):
+        op = {"mass_flow_kg_s": math.nan}
+    bad = [k for k, x in op.items() if isinstance(x, float) and not math.isfinite(x)
+           and not (k == "weight_ratio" and z == 0)]
+    if bad:
+        raise InputError(f"altitude = {z:g} m, speed = {v:g} m/s, D1 = {params.jetpack.D1:g} m, "
+                         f"D2 = {params.jetpack.D2:g} m: the operating point is not finite "
+                         f"({bad[0]}); expected physically sized inputs")
+    # The point exists physically but this system may not reach it: say so, don't hide it.
+    notes = []
+    if mdot > params.hydraulics.mdot_max:
+        notes.append(f"needs {mdot:.1f} kg/s > hydraulics.mdot_max = "
+                     f"{params.hydraulics.mdot_max:g} kg/s: beyond the pump")
+    if z > params.hydraulics.L:
+        notes.append(f"altitude {z:g} m > hose length hydraulics.L = {params.hydraulics.L:g} m: "
+                     f"the hose cannot reach")
+    op["within_limits"] = not notes
+    op["notes"] = notes
+    return op
+
+
 def hover_point(params: Parameters, z: float) -> dict[str, Any]:
     """The hover operating point at altitude z [m]: flows, velocities, forces, hydraulics."""
-    return _operating_point(params, _check_altitude(z), 0.0, hover_mdot(params, z), 0.0)
+    z = _check_altitude(z) + 0.0          # -0.0 -> 0.0
+    return _finite_point(params, z, 0.0, hover_mdot(params, z), 0.0)
 
 
 def cruise_point(params: Parameters, z: float, v: float, dim: int = 2) -> dict[str, Any]:
@@ -184,7 +212,14 @@ def cruise_point(params: Parameters, z: float, v: float, dim: int = 2) -> dict[s
     if v == 0:
         return hover_point(params, z)
     mdot, alpha = cruise_from_speed(params, z, v)
-    op = _operating_point(params, _check_altitude(z), float(v), mdot, alpha)
+    a_max = params.jetpack.alpha_max
+    if not math.isfinite(mdot) or alpha > a_max:
+        _, v_max = cruise_from_alpha(params, z, a_max)
+        raise InputError(f"speed = {v:g} m/s: level flight at {z:g} m needs a thrust angle of "
+                         f"{math.degrees(alpha):.1f} deg > jetpack.alpha_max = "
+                         f"{math.degrees(a_max):.4g} deg; the fastest level flight there is "
+                         f"{v_max:.2f} m/s")
+    op = _finite_point(params, _check_altitude(z), float(v), mdot, alpha)
     if dim == 3:
         psi = params.jetpack.psi
         op.update(psi_rad=psi, v_x_m_s=v * math.cos(psi), v_y_m_s=v * math.sin(psi))

@@ -252,3 +252,66 @@ def test_cli_module_entry_point_exit_codes():
     r = subprocess.run([sys.executable, "-m", "jetocp.cli", "steady", "--set", "jetpack.D1=0"],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "Traceback" not in r.stderr and r.stderr.count("\n") == 1
+
+
+# --- findings of the audit, fixed in the core (regression tests) --------------------------------
+import os  # noqa: E402
+import stat  # noqa: E402
+from pathlib import Path as _Path  # noqa: E402
+
+
+def cli(capsys, *argv):
+    rc = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in out + err
+    return rc, out, err
+
+
+@pytest.mark.parametrize("argv", [["--altitude", "1e300"], ["--speed", "1e200"],
+                                  ["--speed", "1e155"]])
+def test_overflowing_operating_point_is_bad_input_not_silent_inf(capsys, argv):
+    rc, out, err = cli(capsys, "steady", *argv)
+    assert rc == 2 and ("not finite" in err or "alpha_max" in err), (rc, out[-300:], err)
+
+
+def test_vanishing_diameters_no_traceback(capsys):
+    rc, _, err = cli(capsys, "steady", "--set", "jetpack.D1=1e-300", "--set", "jetpack.D2=1e-301")
+    assert rc == 2 and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("preset, v, vmax", [("thesis", 70, 63.92), ("default", 45, 39.89)])
+def test_cruise_beyond_alpha_max_is_refused(capsys, preset, v, vmax):
+    rc, _, err = cli(capsys, "steady", "--preset", preset, "--speed", v)
+    assert rc == 2 and "alpha_max" in err and f"{vmax:.2f}" in err
+
+
+def test_dim3_text_shows_the_yaw_split(capsys):
+    rc, out, _ = cli(capsys, "steady", "--preset", "thesis", "--speed", "15", "--dim", "3")
+    assert rc == 0 and "v_x" in out and "v_y" in out and "5.130" in out
+
+
+
+def test_output_dir_permissions_follow_umask(capsys, tmp_path):
+    old = os.umask(0o022)
+    try:
+        rc, _, _ = cli(capsys, "sweep", _Path(__file__).resolve().parent.parent / "scenarios" / "sizing_thesis.toml", "--no-figures",
+                       "--out", tmp_path / "o")
+    finally:
+        os.umask(old)
+    assert rc == 0 and stat.S_IMODE((tmp_path / "o").stat().st_mode) == 0o755
+
+
+def test_altitude_minus_zero_reported_as_zero(capsys):
+    rc, out, _ = cli(capsys, "steady", "--altitude", "-0.0", "--json")
+    assert json.loads(out)["altitude_m"] == 0.0 and '"altitude_m": -0.0' not in out
+
+
+
+def test_pump_and_hose_limits_are_flagged(capsys):
+    rc, out, _ = cli(capsys, "steady", "--preset", "thesis", "--speed", "45", "--json")
+    d = json.loads(out)
+    assert rc == 0 and d["within_limits"] is False and "mdot_max" in d["notes"][0]
+    rc, out, _ = cli(capsys, "steady", "--altitude", "30")
+    assert rc == 0 and "hose cannot reach" in out
+    rc, out, _ = cli(capsys, "steady", "--preset", "thesis", "--json")
+    assert json.loads(out)["within_limits"] is True

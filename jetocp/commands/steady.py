@@ -15,6 +15,9 @@ from ..steady import cruise_point
 ROWS = [
     ("altitude_m", "altitude", "m", "{:.3f}"),
     ("speed_m_s", "speed", "m/s", "{:.3f}"),
+    ("v_x_m_s", "surge speed v_x (3D)", "m/s", "{:.3f}"),
+    ("v_y_m_s", "sway speed v_y (3D)", "m/s", "{:.3f}"),
+    ("psi_rad", "yaw psi (3D)", "rad", "{:.4f}"),
     ("alpha_deg", "thrust angle alpha", "deg", "{:.3f}"),
     ("mass_flow_kg_s", "mass flow", "kg/s", "{:.3f}"),
     ("jet_velocity_m_s", "jet velocity (all nozzles)", "m/s", "{:.3f}"),
@@ -58,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
         if not math.isfinite(v) or v < 0:
             raise InputError(f"{name} = {v!r}: expected a finite value >= 0")
     op = cruise_point(params, args.altitude, args.speed, dim=args.dim)
+    if args.dim == 3 and args.speed == 0:
+        op["notes"].append("--dim 3 has no effect at hover (--speed 0)")
     if args.json:
         print(json.dumps(to_jsonable({"preset": args.preset, **op}), indent=2))
         return 0
@@ -67,7 +72,9 @@ def run(args: argparse.Namespace) -> int:
     for key, label, unit, fmt in ROWS:
         if key in op:
             v = op[key]
-            txt = "n/a (no hose water at z = 0)" if isinstance(v, float) and math.isinf(v) \
+            txt = "n/a (no hose water at z = 0)" if key == "weight_ratio" and math.isinf(v) \
                 else fmt.format(v)
             print(f"  {label:<{width}} {txt:>14}  {unit}")
+    for note in op["notes"]:
+        print(f"  warning: {note}")
     return 0
