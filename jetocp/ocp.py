@@ -245,6 +245,11 @@ def _pidx(name: str) -> int:
     return numeric_names().index(name)
 
 
+def nphys_dim(model: str) -> int:
+    """1, 2 or 3: the dimension of a jetpack model name."""
+    return int(model[-2])
+
+
 @dataclass
 class _Model:
     """The augmented dynamics of one model: states = model states + model inputs, controls = the
@@ -743,7 +748,8 @@ class TrajectoryProblem:
         self._dscale = np.array([0.1] * len(design_names))
         Dv = S.sym("D", len(design_names))
         Pm = S.sym("p", np_)
-        W = S.sym("wts", 2)           # (energy weight, time weight [J/s])
+        # (energy weight, time weight [J/s], 3D cruise heading [rad]): numbers a re-solve changes
+        W = S.sym("wts", 3)
         p_used = Pm
         if design_names:
             parts = [Pm[i] for i in range(np_)]
@@ -839,7 +845,13 @@ class TrajectoryProblem:
         acc0 = mdl.acc(X[:, 0], p_used)
         accf = mdl.acc(X[:, N], p_used)
         g0 = ca.vertcat(*[acc0[i] for i in b.eq0]) / self.params.env.g
-        gf = ca.mtimes(ca.DM(b.eqf_dir), accf) / self.params.env.g
+        if spec.end == "cruise" and nphys_dim(spec.model) == 3:
+            # along-track and vertical balance at the heading (an NLP parameter, so a re-solve
+            # with another heading_f stays consistent; see _boundary)
+            c, s_ = ca.cos(W[2]), ca.sin(W[2])
+            gf = ca.vertcat(c * accf[0] + s_ * accf[1], accf[2]) / self.params.env.g
+        else:
+            gf = ca.mtimes(ca.DM(b.eqf_dir), accf) / self.params.env.g
         g_blocks.append(("start_equilibrium", g0))
         g_blocks.append(("end_equilibrium", gf))
         hydm = mdl.hyd.map(N + 1)
@@ -1005,6 +1017,7 @@ class TrajectoryProblem:
             wts = [0.0, self._E_ref / self._Ts]
         else:
             wts = [1.0, spec.time_price]
+        wts.append(spec.heading_f)
         return dict(lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=np.concatenate(lbg),
                     ubg=np.concatenate(ubg), p=np.concatenate([params.vector(), wts]))
 
@@ -1156,7 +1169,7 @@ class TrajectoryProblem:
         sh = self._shapes
         nx, nu, N, d = sh["nx"], sh["nu"], sh["N"], sh["d"]
         w = np.array(sol["x"]).ravel()
-        pv = np.concatenate([params.vector(), [0.0, 0.0]])
+        pv = np.concatenate([params.vector(), [0.0, 0.0, spec.heading_f]])
         E, T, p_used = (np.array(v).ravel() for v in self._aux(w, pv))
         E, T = float(E[0]), float(T[0])
         i = 1
@@ -1603,7 +1616,15 @@ def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult
                      / grid["best"]["objective"])
         res.extras["codesign_grid"] = g
     if sim is not None:
-        res.extras["comparison"] = compare_with_simulation(
-            res, sim, band=cfg["compare"]["settling_band"])
-        res.extras["_sim"] = sim
+        if spec.model == "jetpack_1d" and spec.start == "surface_rest" and spec.end == "hover":
+            res.extras["comparison"] = compare_with_simulation(
+                res, sim, band=cfg["compare"]["settling_band"])
+            res.extras["_sim"] = sim
+        else:
+            # the closed loop takes off from rest on the surface to a hover: any other start or
+            # end would compare different problems
+            res.extras["comparison_skipped"] = (
+                f"[compare] needs model = 'jetpack_1d', start = 'surface_rest', end = 'hover' "
+                f"(same start and end as the closed-loop take-off); this problem has "
+                f"{spec.model}, {spec.start} -> {spec.end}")
     return res

@@ -387,3 +387,20 @@ def test_default_preset_near_zero_flow_is_well_defined():
     assert r.states["mdot"].min() >= floor * (1 - 1e-6)
     assert r.states["mdot"].min() < 0.1                  # it does coast at (almost) no flow
     assert r.resim_final_error < 1e-3
+
+
+def test_3d_heading_re_solve_equals_fresh_solve():
+    """heading_f enters the end balance as an NLP parameter: a warm re-solve with another
+    heading is the fresh problem (end velocity along it, same energy)."""
+    spec = OCPSpec(model="jetpack_3d", start="hover", z0=10, end="cruise", v_f=15, z_min=9,
+                   heading_f=math.radians(20))
+    prob = TrajectoryProblem(TH, spec, Transcription(N=20))
+    r = prob.solve(verify=False)
+    s2 = spec.replace(heading_f=math.radians(110))
+    rw = prob.solve(spec=s2, warm=r)
+    rc = TrajectoryProblem(TH, s2, Transcription(N=20)).solve(verify=False)
+    assert rw.success and rc.success
+    assert rw.energy_J == pytest.approx(rc.energy_J, rel=1e-6)
+    assert math.degrees(math.atan2(rw.states["v_y"][-1], rw.states["v_x"][-1])) == \
+        pytest.approx(110, abs=1e-6)
+    assert rw.resim_final_error < 1e-3

@@ -157,3 +157,27 @@ def test_hover_on_the_surface_has_no_saving_to_divide_by(tmp_path):
                  "--set", "verification.mesh_check=false"]) == 0
     r = json.loads((out / "result.json").read_text())
     assert r["final_time_s"] == pytest.approx(1.0)        # nothing to do: the shortest T
+
+
+def test_no_pid_comparison_for_another_start(tmp_path):
+    """The PID run takes off from the surface: a hover start is another problem (it used to
+    report an '88 % saving' for hover -> hover)."""
+    out = tmp_path / "h"
+    assert main(["optimise", str(SCEN / "takeoff_min_energy.toml"), "--out", str(out),
+                 "--no-figures", "--set", "ocp.start=hover", "--set", "ocp.z0_m=5",
+                 "--set", "transcription.N=30", "--set", "verification.mesh_check=false"]) == 0
+    r = json.loads((out / "result.json").read_text())
+    assert "comparison" not in r and "surface_rest" in r["comparison_skipped"]
+    assert not (out / "comparison.png").exists()
+
+
+def test_bad_out_is_rejected_before_solving(tmp_path, capsys, monkeypatch):
+    import jetocp.commands.optimise as cmd
+    monkeypatch.setattr(cmd, "optimise", lambda *a, **k: pytest.fail("solved before --out check"))
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    for out in (afile, afile / "sub"):
+        assert main(["optimise", str(SCEN / "takeoff_min_energy.toml"), "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert "--out" in err and "Traceback" not in err
+    assert afile.read_text() == "x"
