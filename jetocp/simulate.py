@@ -64,6 +64,7 @@ INTEGRATORS = ("cvodes", "rk4")
 SEGMENT = 2000          # output samples per integrator call while no body rests
 FIRST_SEGMENT = 20000   # a run's first flying segment: the whole horizon up to this length
 COMPILE_MIN_SAMPLES = 50  # batches from this size evaluate their metrics' signals in C
+MDOT_HYD_MIN = 1e-2     # kg/s: heads and powers below this flow, see build_system
 REST_SEGMENT = 100      # output samples per integrator call while a body rests
 FREEZE_DEPTH = 1e-3     # m past the surface at which the ODE of a flying body freezes
 FREEZE_WIDTH = 1e-5     # m, width of that (smooth) gate
@@ -244,6 +245,9 @@ def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
     pov, dov = _split_overrides(overrides)
     for k, v in dov:
         top = k.split(".")[0]
+        if k == "preset":              # --set preset=default: the same run on the other preset
+            doc["preset"] = v
+            continue
         if top not in SIM_TABLES:
             raise InputError(f"--set {k}: unknown key{closest(k, sorted(_param_keys()))} (a "
                              f"parameter 'section.field' or a scenario key under "
@@ -545,7 +549,18 @@ def build_system(sc: Scenario) -> System:
             mdot = us[0]
             z = k["z"]
             v_i = kin["auv"]["speed"] if "auv" in kin else 0
-            h = M.hydraulics(mdot=mdot, z=z, v_i=v_i, p=p)
+            # The Colebrook/Haaland friction factor of models.py is NaN for Re < ~5 (mdot <
+            # 4e-4 kg/s), so the pump power was NaN with the pump off on the default preset
+            # (found dropping the pack from 5 m). Below MDOT_HYD_MIN the heads come from the
+            # hydraulics at MDOT_HYD_MIN (their loss terms there are ~1e-8 m) and the powers,
+            # ṁ g h, are scaled by ṁ/MDOT_HYD_MIN (exactly 0 at zero flow); velocities,
+            # Reynolds number and flow come from the unclipped call. Nothing changes above.
+            mdot_c = ca.fmax(mdot, MDOT_HYD_MIN)
+            h0 = M.hydraulics(mdot=mdot, z=z, v_i=v_i, p=p)
+            hc = M.hydraulics(mdot=mdot_c, z=z, v_i=v_i, p=p)
+            h = {k: h0[k] for k in ("vj", "vh", "Re", "Q")}
+            h.update({k: hc[k] for k in ("f", "h_loss", "h_pump", "p_gauge", "p_abs")})
+            h.update({k: hc[k] * (mdot / mdot_c) for k in ("P_hyd", "P_motor")})
             sig["thrust_jet_velocity_m_s"] = out["vj"]
             sig["jet_velocity_m_s"] = h["vj"]
             sig["hose_velocity_m_s"] = h["vh"]
@@ -1030,7 +1045,9 @@ def _first_event(system: System, X: np.ndarray, t: np.ndarray, k: int, last: int
     for i, s in enumerate(system.surfaces):
         if rest[i] == 0:
             z = s.side * X[s.z_index, k:last + 1]
-            idx = np.flatnonzero((z[:-1] >= 0) & (z[1:] < 0))
+            # any sample below the surface (not only a crossing from above: a segment must
+            # never carry a flying body below it), or touching it from above
+            idx = np.flatnonzero(z[1:] < 0)
             if idx.size == 0:
                 idx = np.flatnonzero((z[:-1] > 0) & (z[1:] <= 0))
             if idx.size:
@@ -1052,7 +1069,8 @@ def _first_event(system: System, X: np.ndarray, t: np.ndarray, k: int, last: int
 
 def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, tb: float,
                   pq: np.ndarray, rest: np.ndarray, i: int, kind: str, pv: np.ndarray,
-                  qv: np.ndarray, stats: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+                  qv: np.ndarray, stats: dict[str, Any], _depth: int = 0
+                  ) -> tuple[np.ndarray, np.ndarray]:
     """Locate the event in (ta, tb] by bisection, switch the mode there and integrate on to tb.
     Returns (state at tb, new modes)."""
     s = system.surfaces[i]
@@ -1070,7 +1088,18 @@ def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, 
     g_lo = g(xa)
     x_hi = integ.run_safe(xa, pq, rest, h, stats)
     g_hi = g(x_hi)
-    if g_lo <= 0:           # already at the event at the start of the interval
+    if g_lo <= 0 and kind == "impact":
+        # a body flying off the surface (z = 0, heave acceleration > 0) that falls back within
+        # the interval: the impact is where z returns to 0, not at its start. Bracket it with
+        # a point of the interval above the surface (found for a held-out Run 4 with
+        # m_dry = 120 kg, which otherwise flew on below the water).
+        for tau in (0.9, 0.75, 0.5, 0.25, 0.1, 1e-2, 1e-3, 1e-4, 1e-6, 1e-8):
+            y = integ.run_safe(xa, pq, rest, tau * h, stats)
+            if g(y) > 0:
+                lo, g_lo = tau, g(y)
+                break
+    no_rise = g_lo <= 0     # already at the event at the start of the interval
+    if no_rise:
         hi, x_hi = 0.0, xa.copy()
     side = 0
     for _ in range(60):
@@ -1099,7 +1128,9 @@ def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, 
         xe[s.z_index] = 0.0
         xe[s.v_index] = 0.0
         a = s.side * float(system.acc_free(xe, pv, qv).full().reshape(-1)[i])
-        new[i] = 1.0 if a <= 0 else 0.0
+        # on the surface and not measurably off it within the interval: it rests (the
+        # lift-off test releases it once its free heave acceleration points away)
+        new[i] = 1.0 if a <= 0 or no_rise else 0.0
         stats["impacts"].append({"body": s.name, "t_s": te, "v_z_m_s": v_imp,
                                  "rests": bool(new[i])})
     else:
@@ -1107,6 +1138,13 @@ def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, 
         stats["liftoffs"].append({"body": s.name, "t_s": te})
     xb = integ.run_safe(xe, pq, new, tb - te, stats) if tb - te > 1e-12 else xe
     _project(system, xb[:, None], new)
+    if _depth < 8 and tb - te > 1e-12:
+        # a flying body below its surface at tb: a second impact in (te, tb] (e.g. a lift-off
+        # followed by a fall back within one output interval): locate it from te
+        for k_, s2 in enumerate(system.surfaces):
+            if new[k_] == 0 and s2.side * xb[s2.z_index] < 0:
+                return _handle_event(integ, system, xe, te, tb, pq, new, k_, "impact", pv, qv,
+                                     stats, _depth + 1)
     return xb, new
 
 

@@ -132,3 +132,50 @@ def test_plot_leaves_the_matplotlib_backend_alone(tmp_path):
         assert matplotlib.get_backend() == "svg" and all(p.stat().st_size > 0 for p in paths)
     finally:
         matplotlib.use(before)
+
+
+def test_heavy_pack_falling_back_right_after_the_kick_never_goes_below():
+    # held-out Run 4 with m_dry = 120 kg: thrust > weight at t = 0 (it flies off z = 0) but the
+    # saturated 45 deg angle brings it back within the first output interval; it used to be
+    # treated as an impact at t = 0 and then flew on below the water (z down to -2.5 m)
+    import math
+    from jetocp import steady
+    r = simulate(RUN4, ["jetpack.m_dry=120", "simulation.t_end=600", "simulation.dt=0.5",
+                        "simulation.rtol=1e-11", "simulation.atol=1e-11"])
+    assert r["z_m"].min() >= 0.0
+    (imp,) = r.stats["impacts"]
+    assert 0.0 < imp["t_s"] < 0.5 and imp["v_z_m_s"] < 0 and imp["rests"]
+    mdot, alpha = steady.cruise_from_speed(r.scenario.params, 10.0, 15.0)
+    assert r.final("mdot_kg_s") == pytest.approx(mdot, rel=1e-6)
+    assert r.final("alpha_deg") == pytest.approx(math.degrees(alpha), rel=1e-6)
+    assert r.final("z_m") == pytest.approx(10.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("model", ["1d", "2d", "3d"])
+def test_drop_with_pump_off_on_both_presets(model):
+    import math
+    inputs = {"mdot": 0.0}
+    if model != "1d":
+        inputs["alpha"] = {"type": "constant", "value_deg": 0.0}
+    for preset in ("thesis", "default"):
+        sc = {"kind": "simulate", "preset": preset,
+              "simulation": {"t_end": 3.0, "dt": 0.01, "rtol": 1e-10, "atol": 1e-10},
+              "jetpack": {"model": model, "initial": {"z": 5.0}, "inputs": inputs}}
+        r = simulate(sc)     # the default preset's Colebrook friction is NaN at zero flow
+        (imp,) = r.stats["impacts"]
+        assert imp["t_s"] == pytest.approx(math.sqrt(2 * 5.0 / 9.81), abs=1e-8)
+        assert imp["v_z_m_s"] == pytest.approx(-math.sqrt(2 * 9.81 * 5.0), rel=1e-8)
+        assert r["z_m"].min() >= 0.0 and np.all(r["z_m"][r.t > imp["t_s"]] == 0.0)
+        assert r.energies["pump_hydraulic_J"] == 0.0 and np.all(r["pump_power_W"] == 0.0)
+
+
+def test_set_preset_runs_a_thesis_scenario_on_the_default_preset():
+    from jetocp import steady
+    r = simulate(SC / "model2_pid_altitude_1d_working.toml",
+                 ["preset=default", "simulation.t_end=400", "simulation.dt=1",
+                  "simulation.rtol=1e-11", "simulation.atol=1e-11"])
+    assert r.scenario.params.model.friction == "colebrook"
+    assert r.final("mdot_kg_s") == pytest.approx(steady.hover_mdot(r.scenario.params, 10.0),
+                                                 rel=1e-6)
+    with pytest.raises(InputError, match="preset"):
+        simulate(RUN4, ["preset=defualt"])
