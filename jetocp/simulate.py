@@ -269,9 +269,11 @@ def _located(exc: InputError, path: Path | None) -> InputError:
     msg = str(exc)
     if path is None:
         return exc
-    if msg.startswith("scenario"):
+    if msg.startswith(str(path)):
+        pass                       # already located (a path may itself start with 'scenario')
+    elif msg.startswith(("scenario ", "scenario:", "scenario [")):
         msg = str(path) + msg[len("scenario"):]
-    elif not msg.startswith(str(path)) and not msg.startswith("--set"):
+    elif not msg.startswith("--set"):
         msg = f"{path}: {msg}"
     m = re.search(r"unknown (?:key|signal|parameter) '([^']+)'", msg) or \
         re.search(r"([A-Za-z_][\w\[\]]*) = ", msg)
@@ -286,12 +288,23 @@ def _located(exc: InputError, path: Path | None) -> InputError:
             head = pm.group(1)[:-1]
             start = next((i for i, ln in enumerate(lines)
                           if re.match(rf'\s*\[+\s*{re.escape(head)}\s*\]', ln)), 0)
-        for i, line in list(enumerate(lines, start=1))[start:] + list(
-                enumerate(lines, start=1))[:start]:
-            if re.match(rf'\s*"?{re.escape(key)}"?\s*=', line) or \
-                    re.match(rf'\s*\[+[^\]]*\b{re.escape(key)}\s*\]', line) or \
-                    re.search(rf'=\s*"{re.escape(m.group(1))}"', line):
-                msg += f" (line {i})"
+        order = list(enumerate(lines, start=1))
+        order = order[start:] + order[:start]
+        last = pm.group(1)[:-1].split(".")[-1] if pm else None
+        k_ = re.escape(key)
+        passes = [
+            lambda ln: re.match(rf'\s*"?{k_}"?\s*=', ln) or
+            re.match(rf'\s*\[+[^\]]*\b{k_}\s*\]', ln),
+            # an inline table: initial = { x = 0.0, z = 0.0 }
+            lambda ln: last is not None and re.match(
+                rf'\s*"?{re.escape(last)}"?\s*=\s*\{{.*[{{,]\s*"?{k_}"?\s*=', ln),
+            lambda ln: re.search(rf'[{{,]\s*"?{k_}"?\s*=', ln),
+            lambda ln: re.search(rf'=\s*"{re.escape(m.group(1))}"', ln),
+        ]
+        for test in passes:
+            hit = next((i for i, ln in order if test(ln)), None)
+            if hit is not None:
+                msg += f" (line {hit})"
                 break
     return InputError(msg)
 
@@ -611,6 +624,11 @@ def build_system(sc: Scenario) -> System:
             fl = tb.get("float_at_surface", True)
             if not isinstance(fl, bool):
                 raise InputError(f"{bw}.float_at_surface: expected true/false")
+            z_init = tb.get("initial", {}).get("z", 0.0)
+            if fl and "z" in snames and isinstance(z_init, (int, float)) and z_init > 0:
+                raise InputError(f"{bw}.initial.z = {z_init}: above the water: the floating AUV "
+                                 f"must start on or below the surface (z <= 0), or set "
+                                 f"float_at_surface = false")
             if fl and "z" in snames:
                 zi, vi = snames.index("z"), snames.index("v_z")
                 surfaces_spec.append((b, zi, vi, -1))

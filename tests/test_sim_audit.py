@@ -179,3 +179,20 @@ def test_set_preset_runs_a_thesis_scenario_on_the_default_preset():
                                                  rel=1e-6)
     with pytest.raises(InputError, match="preset"):
         simulate(RUN4, ["preset=defualt"])
+
+
+def test_messages_for_relative_paths_starting_with_scenario(monkeypatch):
+    # 'scenarios/x.toml [jetpack]...' used to become 'scenarios/x.tomls/x.toml [jetpack]...'
+    monkeypatch.chdir(SC.parent)
+    with pytest.raises(InputError) as exc:
+        simulate("scenarios/model4_pid_2d.toml", ["jetpack.initial.z=-1"])
+    msg = str(exc.value)
+    assert msg.startswith("scenarios/model4_pid_2d.toml [jetpack].initial.z = -1")
+    assert ".tomls" not in msg and "(line 17)" in msg         # the inline table's line
+
+
+def test_floating_auv_cannot_start_above_the_water():
+    with pytest.raises(InputError, match=r"above the water.*z <= 0"):
+        simulate(SC / "auv_pid_3d.toml", ["auv.initial.z=2.0"])
+    r = simulate(SC / "auv_pid_3d.toml", ["auv.initial.z=-0.5", "simulation.t_end=5"])
+    assert r["auv_z_m"].max() <= 0.0
