@@ -18,6 +18,7 @@ Time is normalised: τ = t/T ∈ [0, 1], so a free final time T is one more deci
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -313,8 +314,9 @@ class _Boundary:
     guessf: np.ndarray | None = None
 
 
+@functools.lru_cache(maxsize=256)
 def _boundary(params: Parameters, spec: OCPSpec) -> _Boundary:
-    """Start/end states. Flows (and α at a cruise end) are *not* fixed: the equilibrium residual
+    """Start/end states (cached: a solve asks three times; callers must not modify the arrays). Flows (and α at a cruise end) are *not* fixed: the equilibrium residual
     fixes them, which stays exact when D1, D2 are decision variables (co-design)."""
     name = spec.model
     phys, inputs = STATE_NAMES[name], INPUT_NAMES[name]
@@ -1218,10 +1220,12 @@ def _target(res: OCPResult, params: Parameters, spec: OCPSpec, p_used: np.ndarra
             ) -> np.ndarray:
     """The end state the problem asked for: the fixed components of the end condition, and the
     equilibrium flow/angle of that end state (from :mod:`jetocp.steady`, independent of the NLP)."""
-    b = _boundary(params.override({"jetpack.D1": float(p_used[_pidx("jetpack.D1")]),
-                                   "jetpack.D2": float(p_used[_pidx("jetpack.D2")]),
-                                   "jetpack.n_nozzles": int(round(p_used[_pidx(
-                                       "jetpack.n_nozzles")]))}), spec)
+    design = {"jetpack.D1": float(p_used[_pidx("jetpack.D1")]),
+              "jetpack.D2": float(p_used[_pidx("jetpack.D2")]),
+              "jetpack.n_nozzles": int(round(p_used[_pidx("jetpack.n_nozzles")]))}
+    if any(params.get(k) != v for k, v in design.items()):      # co-design: the chosen size
+        params = params.override(design)
+    b = _boundary(params, spec)
     tgt = b.guessf.copy()
     names = list(res.states)
     for k, n in enumerate(names):
@@ -1328,6 +1332,7 @@ def optimise_trajectory(params: Parameters, spec: OCPSpec | None = None,
         params = _codesign_start(params, codesign)
     prob = TrajectoryProblem(params, spec, tr, codesign)
     res = prob.solve(guess_sim=guess_sim)
+    res.extras["_problem"] = prob          # for re-solves of the same NLP (same-time comparison)
     if not res.success:
         raise SolverError(f"IPOPT did not converge: {res.status} after {res.iterations} "
                           f"iterations (no result reported)", res)
@@ -1460,8 +1465,12 @@ def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02) -> dic
                            else None}
     if settled and spec.T_min <= t_end:
         fixed = spec.replace(T_min=t_end, T_max=t_end, T_guess=t_end)
+        prob = res.extras.get("_problem")
         try:
-            r2 = TrajectoryProblem(res.params, fixed, res.transcription).solve(verify=True)
+            if prob is not None and prob.codesign is None:
+                r2 = prob.solve(params=res.params, spec=fixed, verify=True)   # no second build
+            else:
+                r2 = TrajectoryProblem(res.params, fixed, res.transcription).solve(verify=True)
         except InputError as exc:
             out["optimal_same_time"] = {"status": f"rejected: {exc}"}
         else:
