@@ -349,6 +349,7 @@ class System:
     limits: dict[str, tuple[float, float]]  # input column -> actuator limits (plant units)
     x0_fun: ca.Function       # (p, q) -> x0 (initial conditions may depend on q)
     _maps: dict = field(default_factory=dict, repr=False)   # mapped signal Functions by width
+    divergence_hint: str = ""     # added to a divergence error where a velocity is negative
 
     def eval_signals(self, X: np.ndarray, pv: np.ndarray, qv: np.ndarray,
                      R: np.ndarray) -> np.ndarray:
@@ -637,6 +638,8 @@ def build_system(sc: Scenario) -> System:
                 sig["auv_a_z_m_s2"] = (1 - r) * sig["auv_a_z_m_s2"]
                 sig["auv_net_force_z_N"] = (1 - r) * sig["auv_net_force_z_N"]
         xdots[b] = xdot
+    if "jetpack" in kin and "auv" in kin and not allow_unreach:
+        _check_auv_follows(params, sc.tables, where)
     if "jetpack" in kin and "auv" in kin:
         jk, ak = kin["jetpack"], kin["auv"]
         d = [jk.get(c, 0) - ak.get(c, 0) for c in ("x", "y", "z")]
@@ -712,7 +715,58 @@ def build_system(sc: Scenario) -> System:
                   q_values=qv, p_values=pv, signal_names=snames, signals=sig_f,
                   surfaces=surfaces, modes=modes, acc_free=acc_free_f, signal_expr=sig_expr,
                   energy_names=[n for n, _ in energies], energy_index=e_index,
-                  references=refs, limits=lim_num, x0_fun=x0_f)
+                  references=refs, limits=lim_num, x0_fun=x0_f,
+                  divergence_hint=(
+                      "the preset's drag convention model.drag_sign = 'thesis' (Eq 6.5 as "
+                      "printed: k v^2 without the sign) pushes a body moving in a negative "
+                      "direction faster instead of braking it; run it with --set "
+                      "params.model.drag_sign=signed (or the default preset)"
+                      if params.model.drag_sign == "thesis" else ""))
+
+
+def _check_auv_follows(params: Parameters, tables: Mapping[str, Any], where: str) -> None:
+    """Combined runs: the AUV must be able to hold the jetpack's constant cruise velocity
+    (speed reference along the yaw ψ): its trim (steady.auv_cruise, Eq 4.13/4.56-4.58) within
+    the propeller's flow and the thrust direction's ±90 deg. A fixed-heading AUV cannot thrust
+    backwards, and sideways its cross-flow drag is ~10x the axial one: held-out yaws of 60 deg
+    or more lost the jetpack by hundreds of metres (hose 'stretched') without a word."""
+    from . import steady
+    jp = tables.get("jetpack", {})
+    inputs = jp.get("inputs", {}) if isinstance(jp, Mapping) else {}
+    spec = inputs.get("alpha") if isinstance(inputs, Mapping) else None
+    if not isinstance(spec, Mapping) or spec.get("type") != "pid":
+        return
+    ref = spec.get("reference")
+    if isinstance(ref, Mapping) and ref.get("type", "constant") == "constant":
+        ref = ref.get("value")
+    if isinstance(ref, bool) or not isinstance(ref, (int, float)) or spec.get("measure") not in (
+            "v_fwd", "v_xy", "v_x"):
+        return
+    psi = params.jetpack.psi if jp.get("model", "3d") == "3d" else 0.0
+    ps = inputs.get("psi")
+    if isinstance(ps, Mapping) and ps.get("type", "constant") == "constant" and isinstance(
+            ps.get("value_deg"), (int, float)):
+        psi = math.radians(ps["value_deg"])
+    elif ps is not None:
+        return                      # a yaw that changes: not a constant cruise
+    vx, vy = float(ref) * math.cos(psi), float(ref) * math.sin(psi)
+    if params.model.drag_sign == "thesis" and min(vx, vy) < -1e-9:
+        raise InputError(
+            f"{where} [auv]: following the jetpack's cruise of {ref:g} m/s at yaw "
+            f"{math.degrees(psi):g} deg moves the AUV in a negative direction (v_x = {vx:.3g}, "
+            f"v_y = {vy:.3g} m/s), where the preset's drag convention model.drag_sign = "
+            f"'thesis' (Eq 6.5 as printed: k v^2 without the sign) pushes it faster instead "
+            f"of braking it (the run diverges); use --set params.model.drag_sign=signed or the "
+            f"default preset")
+    trim = steady.auv_cruise(params, vx, vy)
+    need, dr = trim["mdot_p_kg_s"], trim["delta_r_rad"]
+    if need > params.auv.mdot_p_max or abs(dr) > math.pi / 2 + 1e-12:
+        raise InputError(
+            f"{where} [auv]: the AUV cannot follow the jetpack's cruise of {ref:g} m/s at yaw "
+            f"{math.degrees(psi):g} deg — its trim needs {need:.1f} kg/s (auv.mdot_p_max = "
+            f"{params.auv.mdot_p_max:g}) at a thrust direction of {math.degrees(dr):.1f} deg "
+            f"(range -90..90 deg: the AUV keeps its heading and cannot thrust backwards) (set "
+            f"[simulation] allow_unreachable_reference = true to run it anyway)")
 
 
 def _held_levels(r: Any) -> list[float]:
@@ -984,6 +1038,10 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
             hint = (" — a fixed RK4 step too large for the fastest dynamics (e.g. the derivative "
                     "filter N) diverges: reduce dt or raise rk4_steps"
                     if integ.opts.method == "rk4" else "")
+            neg = [nm for i_, nm in enumerate(system.x_names)
+                   if nm.split(".")[-1] in ("v_x", "v_y") and X[i_, bad - 1] < 0]
+            if system.divergence_hint and neg:
+                hint += f" — {neg[0]} < 0 before it: {system.divergence_hint}"
             raise SolverError(f"integrator ({integ.opts.method}) diverged between t = "
                               f"{t[bad - 1]:.6g} s and {t[bad]:.6g} s: state '{bad_state}' is "
                               f"not finite (or beyond 1e15){hint}", _partial(t, X, bad))

@@ -196,3 +196,25 @@ def test_floating_auv_cannot_start_above_the_water():
         simulate(SC / "auv_pid_3d.toml", ["auv.initial.z=2.0"])
     r = simulate(SC / "auv_pid_3d.toml", ["auv.initial.z=-0.5", "simulation.t_end=5"])
     assert r["auv_z_m"].max() <= 0.0
+
+
+@pytest.mark.parametrize("psi,words", [
+    (60.0, ["cannot follow", "664.9 kg/s", "mdot_p_max = 600"]),
+    (135.0, ["cannot follow", "thrust direction of 95.7 deg"]),
+])
+def test_combined_run_with_a_yaw_the_auv_cannot_follow(psi, words):
+    ov = [f"jetpack.psi_deg={psi}", "params.model.drag_sign=signed", "simulation.t_end=1"]
+    with pytest.raises(InputError) as exc:
+        simulate(SC / "combined_tracking.toml", ov)
+    for w in words:
+        assert w in str(exc.value)
+
+
+def test_combined_run_backwards_on_the_thesis_drag_sign_is_refused_and_works_signed():
+    with pytest.raises(InputError, match="drag_sign"):
+        simulate(SC / "combined_tracking.toml", ["jetpack.psi_deg=-45"])
+    r = simulate(SC / "combined_tracking.toml", ["jetpack.psi_deg=-45",
+                                                   "params.model.drag_sign=signed"])
+    tr = r.tracking()
+    assert tr["hose_never_stretched"] and tr["final_lag_m"] < 1e-2
+    assert r["z_m"].min() >= 0.0 and r["auv_z_m"].max() <= 0.0
