@@ -195,8 +195,8 @@ def run_scipy(N: int, maxiter: int = 500) -> dict[str, float]:
 
 
 # --- 4. re-solves ---------------------------------------------------------------------------
-def resolves(prob: TrajectoryProblem, first, first_total: float) -> list[tuple[str, float, int,
-                                                                                  float]]:
+def resolves(prob: TrajectoryProblem, first, first_total: float, repeat: int = 3
+             ) -> list[tuple[str, float, int, float]]:
     rows = []
     changes = [
         ("z_f 10 -> 12 m", dict(spec=prob.spec.replace(z_f=12.0))),
@@ -206,9 +206,12 @@ def resolves(prob: TrajectoryProblem, first, first_total: float) -> list[tuple[s
         ("z_f 10 -> 8 m", dict(spec=prob.spec.replace(z_f=8.0))),
     ]
     for label, kw in changes:
-        t0 = time.perf_counter()
-        r = prob.solve(warm=first, verify=False, **kw)
-        dt = time.perf_counter() - t0
+        dts = []
+        for _ in range(repeat):         # best of `repeat`, like the first build + solve
+            t0 = time.perf_counter()
+            r = prob.solve(warm=first, verify=False, **kw)
+            dts.append(time.perf_counter() - t0)
+        dt = min(dts)
         assert r.success, (label, r.status)
         rows.append((label, dt, r.iterations, r.energy_J))
     return rows
@@ -254,15 +257,23 @@ def main() -> None:
           f"rockit {statistics.median(d['total'] for d in R):.3f} s")
     print()
     prob, first = j["prob"], j["res"]
-    rows = resolves(prob, first, j["total"])
-    print("re-solve of the built jetocp problem (warm start), vs its first build + solve "
-          f"({j['total']:.3f} s) and its cold solve alone ({j['solve']:.3f} s):")
+    rows = resolves(prob, first, j["total"], a.repeat)
+    j0 = J[0]
+    print(f"re-solve of the built jetocp problem (warm start from the first result, best of "
+          f"{a.repeat}), vs the best "
+          f"build + first solve ({j['total']:.3f} s) and its cold solve alone "
+          f"({j['solve']:.3f} s):")
     for label, dt, it, E in rows:
         print(f"  {label:<22}{dt:8.4f} s {it:4d} iters  E = {E:10.1f} J   "
               f"{j['total'] / dt:6.1f}x vs first, {j['solve'] / dt:5.1f}x vs cold solve")
     med = statistics.median(dt for _, dt, _, _ in rows)
     print(f"median re-solve {med:.4f} s: {j['total'] / med:.1f}x faster than the first "
           f"build + solve (aim >= 10x), {j['solve'] / med:.1f}x than a cold solve")
+    print(f"  ('first' = TrajectoryProblem(...) + solve() on a new problem: the feasibility "
+          f"checks, the transcription, nlpsol's derivative generation ({j['build']:.3f} s) and "
+          f"the solve from the initial guess. The very first problem of this process took "
+          f"{j0['total']:.3f} s, {j0['total'] / med:.1f}x the re-solve: it also loads the IPOPT "
+          f"plugin and builds the model Functions once.)")
 
 
 if __name__ == "__main__":

@@ -705,6 +705,7 @@ class TrajectoryProblem:
         check_feasible(params, self.spec, self.tr, codesign)
         self.model = _augmented(params, self.spec.model)
         self._solvers: dict[bool, Any] = {}
+        self._signal_maps: tuple[ca.Function, ca.Function] | None = None
         t0 = time.perf_counter()
         self._build()
         self.build_time_s = time.perf_counter() - t0
@@ -1190,10 +1191,13 @@ class TrajectoryProblem:
         t = np.linspace(0, T, N + 1)
         states = {n: X[k] for k, n in enumerate(self.model.state_names)}
         controls = {n: U[k] for k, n in enumerate(self.model.control_names)}
-        hy = self.model.hyd.map(N + 1)(X, ca.repmat(ca.DM(p_used), 1, N + 1))
-        M = models(params)
-        ft = M.dynamics(spec.model + "_free").map(N + 1)(
-            X[:self.model.n_phys], X[self.model.n_phys:], ca.repmat(ca.DM(p_used), 1, N + 1))
+        if self._signal_maps is None:        # built once per problem (same conventions)
+            self._signal_maps = (self.model.hyd.map(N + 1),
+                                 models(params).dynamics(spec.model + "_free").map(N + 1))
+        hym, ftm = self._signal_maps
+        pm = ca.repmat(ca.DM(p_used), 1, N + 1)
+        hy = hym(X, pm)
+        ft = ftm(X[:self.model.n_phys], X[self.model.n_phys:], pm)
         signals = {"pump_power_W": np.array(hy[4]).ravel(),
                    "jet_velocity_m_s": np.array(hy[0]).ravel(),
                    "hose_velocity_m_s": np.array(hy[1]).ravel(),
