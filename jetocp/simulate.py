@@ -1720,6 +1720,13 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
             how = mode
             if mode == "calibrate":
                 how = "thread" if ci == 0 else "serial"
+            if how == "thread":
+                # build the mapped Functions first: their construction (~0.1 s for 6000
+                # samples x 32 sets) is a one-off that must not bias the calibration
+                for k, last in windows:
+                    if (last - k, b - a) not in maps:
+                        maps[(last - k, b - a)] = integ.function(last - k).map(
+                            b - a, "thread", threads)
             tc = time.perf_counter()
             Xc, Rc = run_chunk(a, b, how)
             dt_c = time.perf_counter() - tc
