@@ -218,3 +218,54 @@ def test_combined_run_backwards_on_the_thesis_drag_sign_is_refused_and_works_sig
     tr = r.tracking()
     assert tr["hose_never_stretched"] and tr["final_lag_m"] < 1e-2
     assert r["z_m"].min() >= 0.0 and r["auv_z_m"].max() <= 0.0
+
+
+def _simulate_scenarios() -> list[str]:
+    import tomllib
+    return sorted(p.stem for p in SC.glob("*.toml")
+                  if tomllib.loads(p.read_text()).get("kind", "simulate") == "simulate")
+
+
+@pytest.mark.parametrize("name", _simulate_scenarios())
+def test_every_bundled_run_rk4_agrees_and_limits_and_surface_hold(name):
+    ov = ["simulation.t_end=10", "simulation.dt=0.01"]
+    a = simulate(SC / f"{name}.toml", ov)
+    b = simulate(SC / f"{name}.toml", ov + ['simulation.integrator="rk4"',
+                                            "simulation.rk4_steps=20"])
+    for k in ("z_m", "x_m", "v_x_m_s", "v_z_m_s", "mdot_kg_s", "auv_z_m", "auv_v_xy_m_s"):
+        if k in a.signals:
+            assert np.max(np.abs(a[k] - b[k])) < 1e-4 * max(1.0, np.max(np.abs(a[k]))), k
+    assert [round(e["t_s"], 6) for e in a.stats["impacts"]] == \
+        [round(e["t_s"], 6) for e in b.stats["impacts"]]
+    r = simulate(SC / f"{name}.toml")                   # the full run
+    for col, (lo, hi) in r.limits.items():
+        assert r[col].min() >= lo - 1e-9 * max(1, abs(lo)), col
+        assert r[col].max() <= hi + 1e-9 * max(1, abs(hi)), col
+    if "z_m" in r.signals:
+        assert r["z_m"].min() >= 0.0
+    if "auv_z_m" in r.signals:
+        assert r["auv_z_m"].max() <= 0.0
+
+
+@pytest.mark.parametrize("variant", [["jetpack.m_dry=95", "jetpack.kappa=1.2"],
+                                     ["jetpack.m_dry=60", "jetpack.kappa=1.05"]])
+def test_held_out_parameters_steady_states_equal_closed_forms(variant):
+    # every closed-loop steady state of jetocp validate's table, on other parameter values
+    import math
+    from jetocp.validate import CHECKS, STEADY_OVERRIDES, _row, _scenario_path
+    names = sorted({c.scenario for c in CHECKS if c.steady and not c.explained})
+    n = 0
+    for name in names:
+        if name == "model4_speed_saturation_2d":
+            continue              # its closed form assumes both actuators saturated
+        try:
+            r = simulate(_scenario_path(name), STEADY_OVERRIDES + variant)
+        except InputError as exc:          # refused as unreachable: must say so
+            assert "reach" in str(exc)
+            continue
+        for c in (c for c in CHECKS if c.scenario == name and c.steady and not c.explained):
+            exp = c.expected(r.scenario.params) if callable(c.expected) else float(c.expected)
+            row = _row(c, exp, float(c.extract(r)))
+            assert row.status == "pass", (name, c.quantity, exp, row.value)
+            n += 1
+    assert n >= 40 and math.isfinite(n)
