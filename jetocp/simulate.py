@@ -275,7 +275,10 @@ def _located(exc: InputError, path: Path | None) -> InputError:
         msg = str(path) + msg[len("scenario"):]
     elif not msg.startswith("--set"):
         msg = f"{path}: {msg}"
-    m = re.search(r"unknown (?:key|signal|parameter) '([^']+)'", msg) or \
+    sec = re.search(r"unknown parameter section '([^']+)'", msg)
+    if sec and "did you mean" not in msg:
+        msg += closest(sec.group(1), list(SECTIONS))
+    m = re.search(r"unknown (?:key|signal|parameter(?: section)?|table) '([^']+)'", msg) or \
         re.search(r"([A-Za-z_][\w\[\]]*) = ", msg)
     if m and path.is_file():
         key = m.group(1).split(".")[-1].split("[")[0]
@@ -300,6 +303,7 @@ def _located(exc: InputError, path: Path | None) -> InputError:
                 rf'\s*"?{re.escape(last)}"?\s*=\s*\{{.*[{{,]\s*"?{k_}"?\s*=', ln),
             lambda ln: re.search(rf'[{{,]\s*"?{k_}"?\s*=', ln),
             lambda ln: re.search(rf'=\s*"{re.escape(m.group(1))}"', ln),
+            lambda ln: re.search(rf'"{re.escape(m.group(1))}"', ln),     # in a list
         ]
         for test in passes:
             hit = next((i for i, ln in order if test(ln)), None)
@@ -697,6 +701,8 @@ def build_system(sc: Scenario) -> System:
         gate = gate * (1 - (1 - modes[k_]) * below)
     rhs = gate * rhs
     snames = ["t_s"] + list(sig)
+    if sc.tables.get("plots") is not None:
+        check_plots(sc.tables["plots"], snames, f"{where} [plots]")
     sig_expr = ca.vertcat(t, *sig.values())
     sig_f = ca.Function("signals", [X, p, q, modes], [sig_expr], ["x", "p", "q", "rest"], ["y"])
     x0_f = ca.Function("x0", [p, q], [ca.vertcat(*x0_parts)], ["p", "q"], ["x0"])
@@ -1393,6 +1399,9 @@ def simulate(scenario: Scenario | str | Path | Mapping[str, Any],
     try:
         t_end, dt, opts = _options(sc)
         system, integ = _system_and_integrator(sc, opts)
+        if sc.tables.get("plots") is not None:       # (the memo key leaves the plots out)
+            check_plots(sc.tables["plots"], system.signal_names,
+                        f"{sc.raw.get('_where', 'scenario')} [plots]")
     except InputError as exc:
         raise _located(exc, sc.path) from None
     t, X, stats = integrate(system, t_end, dt, opts, integ=integ)
@@ -1444,6 +1453,40 @@ def _default_plots(res: SimResult) -> dict[str, dict[str, Any]]:
     return {"overview": {"title": res.scenario.description or res.name, "signals": keys}}
 
 
+def check_plots(specs: Any, signal_names: Sequence[str], where: str) -> None:
+    """[plots.<name>] tables: keys title/signals/overlay/hline, known signals, hline entries
+    {panel, value, label}. Run when the scenario is built, so a typo fails before integrating
+    (and in the library, not only when figures are drawn)."""
+    if not isinstance(specs, Mapping):
+        raise InputError(f"{where}: expected tables [plots.<name>]")
+    for name, spec in specs.items():
+        w = f"{where}.{name}"
+        if not isinstance(spec, Mapping):
+            raise InputError(f"{w}: expected a table with 'signals'")
+        check_keys(spec, ["title", "signals", "overlay", "hline"], w)
+        sigs = spec.get("signals", [])
+        ovl = spec.get("overlay", [])
+        if not isinstance(sigs, list) or not all(isinstance(x, str) for x in sigs):
+            raise InputError(f"{w}.signals: expected a list of signal names")
+        if not isinstance(ovl, list) or not all(
+                isinstance(o, list) and all(isinstance(x, str) for x in o) for o in ovl):
+            raise InputError(f"{w}.overlay: expected a list of lists of signal names")
+        for sname in sigs + [x for o in ovl for x in o]:
+            if sname not in signal_names:
+                raise InputError(f"{w}: unknown signal '{sname}'{closest(sname, signal_names)}")
+        hl = spec.get("hline", [])
+        if not isinstance(hl, list):
+            raise InputError(f"{w}.hline: expected a list of {{panel, value, label}} tables")
+        for h_ in hl:
+            if not isinstance(h_, Mapping):
+                raise InputError(f"{w}.hline: expected {{panel, value, label}} tables")
+            check_keys(h_, ["panel", "value", "label"], f"{w}.hline")
+            _num(h_.get("value"), f"{w}.hline.value")
+            if h_.get("panel") not in signal_names:
+                raise InputError(f"{w}.hline: unknown signal '{h_.get('panel')}'"
+                                 f"{closest(str(h_.get('panel')), signal_names)}")
+
+
 def plot_result(res: SimResult, out_dir: str | Path | None = None) -> list[Path]:
     """One PNG per [plots.<name>] table (``title``, ``signals`` = list of columns, one panel
     each; ``overlay`` = list of lists drawn on one panel, e.g. jetpack and AUV x)."""
@@ -1454,16 +1497,9 @@ def plot_result(res: SimResult, out_dir: str | Path | None = None) -> list[Path]
     where = f"{res.scenario.raw.get('_where', 'scenario')} [plots]"
     out = Path(out_dir) if out_dir is not None else Path(".")
     paths = []
+    check_plots(specs, list(res.signals), where)
     for name, spec in specs.items():
-        if not isinstance(spec, Mapping):
-            raise InputError(f"{where}.{name}: expected a table with 'signals'")
-        check_keys(spec, ["title", "signals", "overlay", "hline"], f"{where}.{name}")
         panels = [[s] for s in spec.get("signals", [])] + [list(o) for o in spec.get("overlay", [])]
-        for panel in panels:
-            for s in panel:
-                if s not in res.signals:
-                    raise InputError(f"{where}.{name}: unknown signal '{s}'"
-                                     f"{closest(s, res.signals)}")
         if not panels:
             continue
         ncol = 1 if len(panels) == 1 else 2

@@ -269,3 +269,25 @@ def test_held_out_parameters_steady_states_equal_closed_forms(variant):
             assert row.status == "pass", (name, c.quantity, exp, row.value)
             n += 1
     assert n >= 40 and math.isfinite(n)
+
+
+@pytest.mark.parametrize("old,new,words", [
+    ("title = \"Figure 6.16", "titel = \"Figure 6.16", ["unknown key 'titel'", "did you mean 'title'",
+                                                       "(line 41)"]),
+    ('signals = ["mdot_kg_s", "alpha_deg"]', 'signals = ["mdot_kg_s", "alpha_dgr"]',
+     ["unknown signal 'alpha_dgr'", "did you mean 'alpha_deg'", "(line 42)"]),
+    ("[params.model]", "[params.modle]", ["parameter section 'modle'", "did you mean 'model'",
+                                          "(line"]),
+])
+def test_typos_in_plot_tables_and_sections_fail_at_simulate(tmp_path, old, new, words):
+    # every key of every bundled simulate scenario was mutated in the audit (775 typos): these
+    # were accepted (plots: checked only when figures were drawn) or had no line/suggestion
+    src = RUN4.read_text() if "6.16" in old or "mdot_kg_s" in old else \
+        (SC / "model5_pid_3d.toml").read_text()
+    assert old in src
+    p = tmp_path / "t.toml"
+    p.write_text(src.replace(old, new, 1))
+    with pytest.raises(InputError) as exc:
+        simulate(p, ["simulation.t_end=0.1"])
+    for w in words:
+        assert w in str(exc.value)
