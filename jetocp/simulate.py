@@ -64,6 +64,7 @@ INTEGRATORS = ("cvodes", "rk4")
 SEGMENT = 2000          # output samples per integrator call while no body rests
 FIRST_SEGMENT = 20000   # a run's first flying segment: the whole horizon up to this length
 COMPILE_MIN_SAMPLES = 50  # batches from this size evaluate their metrics' signals in C
+MAX_SAMPLES = 2_000_000 # output samples of one run (memory: nx x 8 bytes each)
 MDOT_HYD_MIN = 1e-2     # kg/s: heads and powers below this flow, see build_system
 REST_SEGMENT = 100      # output samples per integrator call while a body rests
 FREEZE_DEPTH = 1e-3     # m past the surface at which the ODE of a flying body freezes
@@ -872,6 +873,10 @@ def _options(sc: Scenario) -> tuple[float, float, IntegratorOptions]:
     if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
         raise InputError(f"{where}.dt = {dt:g} s: t_end = {t_end:g} s is not a multiple of it"
                          f"{_dt_hint(t_end, dt)}")
+    if n > MAX_SAMPLES:
+        raise InputError(f"{where}.dt = {dt:g} s: t_end / dt = {n} output samples (at most "
+                         f"{MAX_SAMPLES}; dt is the output step, the integrator chooses its own "
+                         f"steps — e.g. dt = {t_end / 10000:g} s)")
     method = sim.get("integrator", "cvodes")
     if method not in INTEGRATORS:
         raise InputError(f"{where}.integrator = {method!r}: unknown"
@@ -998,6 +1003,7 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
     t = np.linspace(0.0, t_end, n + 1)
     X = np.empty((len(x0), n + 1))
     X[:, 0] = x0
+    _check_finite_start(system, x0, pv, qv)
     rest = initial_modes(system, x0, pv, qv)
     R = np.zeros((2, n + 1))
     R[:, 0] = rest
@@ -1009,6 +1015,24 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
     stats["wall_time_s"] = time.perf_counter() - t0
     stats["rest"] = R
     return t, X, stats
+
+
+def _check_finite_start(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.ndarray) -> None:
+    """A right-hand side that is not finite at t = 0 (e.g. a reference 'sqrt(-1)', a 0/0 in an
+    expression) is bad input, not an integrator failure: name the signals that are not finite."""
+    f = system._maps.get("rhs")
+    if f is None:
+        f = system._maps["rhs"] = ca.Function("rhs0", [system.x, system.p, system.q,
+                                                       system.modes], [system.rhs])
+    r0 = f(x0, pv, qv, np.zeros(2)).full().ravel()
+    if np.all(np.isfinite(r0)):
+        return
+    y0 = system.eval_signals(x0[:, None], pv, qv, np.zeros((2, 1)))[:, 0]
+    bad_s = [nm for nm, v in zip(system.signal_names, y0) if not np.isfinite(v)]
+    bad_x = [nm for nm, v in zip(system.x_names, r0) if not np.isfinite(v)]
+    raise InputError(f"at t = 0 the model is not finite: d/dt of {', '.join(bad_x[:4])}"
+                     + (f"; signals {', '.join(bad_s[:6])}" if bad_s else "")
+                     + " — check the references, expressions and initial values")
 
 
 def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, t: np.ndarray,
@@ -1404,7 +1428,10 @@ def simulate(scenario: Scenario | str | Path | Mapping[str, Any],
                         f"{sc.raw.get('_where', 'scenario')} [plots]")
     except InputError as exc:
         raise _located(exc, sc.path) from None
-    t, X, stats = integrate(system, t_end, dt, opts, integ=integ)
+    try:
+        t, X, stats = integrate(system, t_end, dt, opts, integ=integ)
+    except InputError as exc:
+        raise _located(exc, sc.path) from None
     return result_from_states(system, sc, t, X, stats)
 
 
@@ -1684,7 +1711,8 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     # costs the mapped call little after its impact, and _advance goes on from the event
     win = n if n <= FIRST_SEGMENT else SEGMENT
     windows = [(k, min(n, k + win)) for k in range(0, n, win)]
-    chunk = max(1, int(chunk))
+    # a chunk's trajectories stay below ~256 MB (1000 sets x 2e6 samples would not fit)
+    chunk = max(1, min(int(chunk), int(256e6 // (8 * nx * (n + 1)))))
     chunks = [(a, min(N, a + chunk)) for a in range(0, N, chunk)]
     names = system.signal_names
     want = [s for s in signals if s in names]

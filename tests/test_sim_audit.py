@@ -291,3 +291,12 @@ def test_typos_in_plot_tables_and_sections_fail_at_simulate(tmp_path, old, new, 
         simulate(p, ["simulation.t_end=0.1"])
     for w in words:
         assert w in str(exc.value)
+
+
+def test_non_finite_model_at_start_and_too_many_samples_are_input_errors():
+    with pytest.raises(InputError, match=r"model4_pid_2d.toml: at t = 0 the model is not finite.*"
+                                         r"z_ref_m"):
+        simulate(RUN4, ['jetpack.inputs.mdot.reference="sqrt(-1)"', "simulation.t_end=1",
+                        "simulation.allow_unreachable_reference=true"])
+    with pytest.raises(InputError, match=r"600000000 output samples \(at most 2000000"):
+        simulate(RUN4, ["simulation.dt=1e-7"])        # was a 49 GiB MemoryError traceback
