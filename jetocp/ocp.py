@@ -468,6 +468,16 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
             raise InputError(f"end state unreachable: the {what} ({m:.2f} kg/s) needs a jet "
                              f"velocity of {vj:.2f} m/s > jet_velocity_max_m_s = "
                              f"{spec.jet_velocity_max:g}")
+    L = params.hydraulics.L
+    for key, z in (("z_f_m", spec.z_f), ("z0_m", spec.z0 if spec.start == "hover" else 0.0)):
+        if z > L:
+            # the simulator and the sizing refuse such an altitude too (one physical limit)
+            raise InputError(f"end state unreachable: [ocp] {key} = {z:g} m is above the hose "
+                             f"length hydraulics.L = {L:g} m — the hose cannot reach the pack "
+                             f"(--set hydraulics.L=<m> models a longer hose)")
+    if spec.z_min > L:
+        raise InputError(f"[ocp] z_min_m = {spec.z_min:g} is above the hose length "
+                         f"hydraulics.L = {L:g} m")
     for m, z, what in ((m0, float(b.guess0[STATE_NAMES[spec.model].index("z")]), what0),
                        (mf, spec.z_f, whatf)):
         Pw = float(M.hydraulics(mdot=m, z=z, v_i=0, p=p)["P_hyd"])
@@ -964,7 +974,8 @@ class TrajectoryProblem:
         hi = np.full(nx, np.inf)
         for i, n in enumerate(names):
             if n == "z":
-                lo[i] = spec.z_min
+                # the pack cannot fly above the hose length (no overshoot past it either)
+                lo[i], hi[i] = spec.z_min, params.hydraulics.L
             elif n.startswith("v_"):
                 lo[i], hi[i] = -spec.v_max, spec.v_max
             elif n == "mdot":

@@ -149,7 +149,7 @@ def test_warm_resolve_equals_fresh_solve(canonical):
 
 @settings(max_examples=8, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(m_dry=st.floats(60, 110), z_f=st.floats(3, 20), rate=st.floats(30, 120))
+@given(m_dry=st.floats(60, 110), z_f=st.floats(3, 15), rate=st.floats(30, 120))
 def test_random_problems_reach_their_hover(canonical, m_dry, z_f, rate):
     prob, r = canonical
     params = TH.override({"jetpack.m_dry": m_dry})
@@ -404,3 +404,20 @@ def test_3d_heading_re_solve_equals_fresh_solve():
     assert math.degrees(math.atan2(rw.states["v_y"][-1], rw.states["v_x"][-1])) == \
         pytest.approx(110, abs=1e-6)
     assert rw.resim_final_error < 1e-3
+
+
+def test_altitude_above_the_hose_length_is_rejected_and_bounds_the_path():
+    """The hose (hydraulics.L = 15 m) limits the altitude: a z_f above it is rejected before
+    solving, naming the limit (as jetocp run and jetocp size do); with a longer hose the same
+    target solves and the path stays below L."""
+    with pytest.raises(InputError, match=r"z_f_m = 25 m is above the hose length hydraulics.L"):
+        TrajectoryProblem(TH, OCPSpec(z_f=25.0), Transcription(N=10))
+    with pytest.raises(InputError, match="z0_m = 16"):
+        TrajectoryProblem(TH, OCPSpec(start="hover", z0=16.0, z_f=10.0), Transcription(N=10))
+    long_hose = TH.override({"hydraulics.L": 30.0})
+    r = TrajectoryProblem(long_hose, OCPSpec(z_f=25.0), Transcription(N=40)).solve()
+    assert r.success and r.resim_final_error < 1e-3
+    assert r.states["z"].max() <= 30.0 + 1e-9
+    # at 15 m (= L) it still solves on the thesis preset
+    r15 = TrajectoryProblem(TH, OCPSpec(z_f=15.0), Transcription(N=40)).solve()
+    assert r15.success and r15.states["z"].max() <= 15.0 + 1e-7
