@@ -1324,10 +1324,42 @@ class SimResult:
     references: dict[str, float] = field(default_factory=dict)
     limits: dict[str, tuple[float, float]] = field(default_factory=dict)
     states: dict[str, np.ndarray] = field(default_factory=dict)
+    _origin: Any = field(default=None, repr=False)      # (system, p values, q values)
 
     @property
     def name(self) -> str:
         return self.scenario.name
+
+    def steady_state(self, t_more: float = 600.0, tol: float = 1e-11) -> dict[str, Any]:
+        """The run's steady state: integration continued from its last sample for ``t_more``
+        seconds more at rtol = atol = ``tol`` (what jetocp validate compares with the closed
+        forms of jetocp.steady to 1e-6; the dissertation's horizons of 50-120 s end up to
+        0.5 % short of it). ``settled``: the largest rate of the velocity, altitude and
+        controller states at the end is below 1e-7 (positions, energies and time grow)."""
+        if self._origin is None:
+            raise ValueError("steady_state needs a result of simulate()")
+        system, pv, qv = self._origin
+        x_end = np.array([self.states[n][-1] for n in system.x_names])
+        _, _, opts = _options(self.scenario)
+        opts = IntegratorOptions(method="cvodes", rtol=tol, atol=tol,
+                                 max_num_steps=max(opts.max_num_steps, 100000))
+        dt = t_more / 600
+        t, X, st = integrate(system, t_more, dt, opts, pv, qv, x0=x_end)
+        R = st["rest"][:, -1:]
+        y = system.eval_signals(X[:, -1:], pv, qv, R)[:, 0]
+        f = system._maps.get("rhs")
+        if f is None:
+            f = system._maps["rhs"] = ca.Function("rhs0", [system.x, system.p, system.q,
+                                                           system.modes], [system.rhs])
+        rate = f(X[:, -1], pv, qv, R[:, 0]).full().ravel()
+        free = {"x", "y", "t"}
+        idx = [i for i, n in enumerate(system.x_names)
+               if not n.startswith("energy.") and n.split(".")[-1] not in free]
+        mr = float(np.max(np.abs(rate[idx]))) if idx else 0.0
+        return {"t_s": float(self.t[-1] + t_more), "settled": bool(mr < 1e-7),
+                "max_rate": mr, "impacts_after_end": len(st["impacts"]),
+                "signals": {n: float(v) for n, v in zip(system.signal_names, y)
+                            if n != "t_s"}}
 
     def __getitem__(self, key: str) -> np.ndarray:
         if key not in self.signals:
@@ -1356,7 +1388,25 @@ class SimResult:
             "actuator_limits": {k: list(v) for k, v in self.limits.items()},
             "solver": {k: v for k, v in self.stats.items()},
             **({"tracking": self.tracking()} if "distance_m" in self.signals else {}),
+            **({"steady_state": self._steady_summary()} if self.references else {}),
         }
+
+    def _steady_summary(self) -> dict[str, Any]:
+        cached = self.__dict__.get("_steady_cache")
+        if cached is not None:
+            return cached
+        try:
+            ss = self.steady_state()
+        except (SolverError, InputError, ValueError) as exc:
+            return {"error": str(exc)}
+        keep = [k for k in ("z_m", "v_x_m_s", "v_y_m_s", "v_xy_m_s", "mdot_kg_s", "alpha_deg",
+                            "thrust_N", "pump_power_W", "hose_velocity_m_s", "reynolds",
+                            "auv_z_m", "auv_mdot_p_kg_s", "auv_delta_r_deg", "auv_thrust_N",
+                            "lag_xy_m") if k in ss["signals"]]
+        out = {**{k: v for k, v in ss.items() if k != "signals"},
+               "signals": {k: ss["signals"][k] for k in keep}}
+        self.__dict__["_steady_cache"] = out
+        return out
 
     def tracking(self) -> dict[str, float]:
         """Combined runs: 3D jetpack-AUV distance against the hose length, and the lag."""
@@ -1410,7 +1460,7 @@ def result_from_states(system: System, sc: Scenario, t: np.ndarray, X: np.ndarra
     stats = {k: v for k, v in stats.items() if k != "rest"}
     return SimResult(t=t, signals=signals, energies=energies, stats=stats, scenario=sc,
                      references=dict(system.references), limits=dict(system.limits),
-                     states=states)
+                     states=states, _origin=(system, pv, qv))
 
 
 def simulate(scenario: Scenario | str | Path | Mapping[str, Any],

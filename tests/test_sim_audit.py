@@ -300,3 +300,28 @@ def test_non_finite_model_at_start_and_too_many_samples_are_input_errors():
                         "simulation.allow_unreachable_reference=true"])
     with pytest.raises(InputError, match=r"600000000 output samples \(at most 2000000"):
         simulate(RUN4, ["simulation.dt=1e-7"])        # was a 49 GiB MemoryError traceback
+
+
+def test_summary_steady_state_equals_the_closed_forms():
+    # the bundled 60-s Run 4 ends 1.3e-3 short of its steady state; summary.json's
+    # steady_state (integrated on) meets the closed forms of jetocp.steady to 1e-6
+    import math
+    from jetocp import steady
+    r = simulate(RUN4)
+    assert abs(r.final("v_x_m_s") / 15.0 - 1) > 1e-4
+    ss = r.summary()["steady_state"]
+    mdot, alpha = steady.cruise_from_speed(r.scenario.params, 10.0, 15.0)
+    assert ss["settled"] and ss["signals"]["mdot_kg_s"] == pytest.approx(mdot, rel=1e-6)
+    assert ss["signals"]["alpha_deg"] == pytest.approx(math.degrees(alpha), rel=1e-6)
+    assert ss["signals"]["v_x_m_s"] == pytest.approx(15.0, rel=1e-6)
+    rh = simulate(SC / "model2_pid_altitude_1d_working.toml")
+    h = rh.summary()["steady_state"]
+    assert h["signals"]["mdot_kg_s"] == pytest.approx(
+        steady.hover_mdot(rh.scenario.params, 10.0), rel=1e-6)
+    ra = simulate(SC / "auv_pid_3d.toml")
+    a = ra.summary()["steady_state"]
+    trim = steady.auv_cruise(ra.scenario.params, math.sqrt(15.0 ** 2 - 2.0 ** 2), 2.0)  # |v_xy| 15
+    assert a["signals"]["auv_mdot_p_kg_s"] == pytest.approx(trim["mdot_p_kg_s"], rel=1e-6)
+    # Run 5's saturated heave does not settle (undamped, see docs): reported as such
+    assert not simulate(SC / "model4_speed_saturation_2d.toml").summary()[
+        "steady_state"]["settled"]

@@ -48,5 +48,10 @@ def run(args: argparse.Namespace) -> int:
               f" max horizontal lag {tr['max_horizontal_lag_m']:.2f} m at {tr['t_max_lag_s']:.2f} s")
     for name, e in res.energies.items():
         print(f"  {name:16s} {e / 1e3:10.1f} kJ")
+    ss = res.summary().get("steady_state") if res.references else None
+    if ss and "signals" in ss:
+        vals = ", ".join(f"{k} {v:.6g}" for k, v in list(ss["signals"].items())[:5])
+        print(f"  steady state (integrated on to t = {ss['t_s']:g} s, "
+              f"{'settled' if ss['settled'] else 'NOT settled'}): {vals}")
     print(f"wrote {out}/timeseries.csv, summary.json and figures")
     return 0
