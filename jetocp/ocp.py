@@ -37,7 +37,7 @@ __all__ = [
     "optimise_trajectory", "resimulate", "check_feasible", "codesign_grid", "METHODS",
     "INTEGRATORS", "SCHEMES", "OBJECTIVES", "MODELS", "compare_with_simulation",
     "settling_time", "sizing_at_hover", "sizing_ok", "optimise", "load_ocp_scenario",
-    "OCP_TABLES", "comparison_run",
+    "OCP_TABLES", "comparison_run", "flow_floor",
 ]
 
 METHODS = ("multiple_shooting", "collocation")
@@ -246,7 +246,7 @@ def _pidx(name: str) -> int:
     return numeric_names().index(name)
 
 
-def nphys_dim(model: str) -> int:
+def _model_dim(model: str) -> int:
     """1, 2 or 3: the dimension of a jetpack model name."""
     return int(model[-2])
 
@@ -858,7 +858,7 @@ class TrajectoryProblem:
         acc0 = mdl.acc(X[:, 0], p_used)
         accf = mdl.acc(X[:, N], p_used)
         g0 = ca.vertcat(*[acc0[i] for i in b.eq0]) / self.params.env.g
-        if spec.end == "cruise" and nphys_dim(spec.model) == 3:
+        if spec.end == "cruise" and _model_dim(spec.model) == 3:
             # along-track and vertical balance at the heading (an NLP parameter, so a re-solve
             # with another heading_f stays consistent; see _boundary)
             c, s_ = ca.cos(W[2]), ca.sin(W[2])
