@@ -181,14 +181,15 @@ CHECKS: list[Check] = [
                "(m is linear in z) at 4 s; 4.19 s is 4.8 % from that", explained=True),
     Check("model1_open_loop_1d", "peak heave velocity [m/s]", "Fig 6.3b", 6.0, vmax("v_z_m_s")),
     Check("model1_open_loop_1d", "time of peak heave velocity [s]", "Sec 6.2.2.2", 1.0,
-          tmax("v_z_m_s"), tol=0.35, note="'approximately 1 second' " + PLOT + " (50 s axis)"),
+          tmax("v_z_m_s"), note="'approximately 1 second' " + PLOT + " (50 s axis)",
+          explained=True),
     Check("model1_open_loop_1d", "minimum heave velocity [m/s]", "Fig 6.3b", -3.0,
           vmin("v_z_m_s")),
     Check("model1_open_loop_1d", "settling time of z, 2 % band [s]", "Sec 6.2.2.2", 25.0,
-          settling("z_m"), tol=0.10, note="settling criterion not stated; 2 % band of the "
+          settling("z_m"), explained=True, note="settling criterion not stated; 2 % band of the "
           "step (1 % band: see the 1 % row)"),
     Check("model1_open_loop_1d", "settling time of z, 1 % band [s]", "Sec 6.2.2.2", 25.0,
-          settling("z_m", 0.01), tol=0.12, note="the stated 25 s lies between the 2 % (23.3 s) "
+          settling("z_m", 0.01), explained=True, note="the stated 25 s lies between the 2 % (23.3 s) "
           "and the 1 % (27.7 s) band times"),
     Check("model1_open_loop_1d", "initial mass [kg]", "Fig 6.4c", 77.0, initial("mass_kg")),
     Check("model1_open_loop_1d", "peak mass [kg]", "Fig 6.4c", 216.0, vmax("mass_kg")),
@@ -199,10 +200,10 @@ CHECKS: list[Check] = [
     Check("model1_open_loop_1d", "initial thrust [N]", "Fig 6.4a", 1600.0, initial("thrust_N")),
     Check("model1_open_loop_1d", "minimum thrust [N]", "Fig 6.4a", 1250.0, vmin("thrust_N")),
     Check("model1_open_loop_1d", "time of minimum thrust [s]", "Sec 6.2.2.3", 1.0,
-          tmin("thrust_N"), tol=0.35, note=PLOT + " ('at 1 second'; 50 s axis)"),
+          tmin("thrust_N"), note=PLOT + " ('at 1 second'; 50 s axis)", explained=True),
     Check("model1_open_loop_1d", "maximum thrust [N]", "Fig 6.4a", 1750.0, vmax("thrust_N")),
     Check("model1_open_loop_1d", "time of maximum thrust [s]", "Sec 6.2.2.3", 7.0,
-          tmax("thrust_N"), tol=0.10, note=PLOT),
+          tmax("thrust_N"), note=PLOT, explained=True),
     Check("model1_open_loop_1d", "final thrust [N]", "Sec 6.2.2.3", 1600.0, final("thrust_N")),
     Check("model1_open_loop_1d", "initial net force [N]", "Fig 6.4b", 800.0,
           initial("net_force_z_N"), note="its own numbers give 1600 N - 77 kg x 9.81 = 845 N; "
@@ -237,7 +238,7 @@ CHECKS: list[Check] = [
     Check("model2_pid_altitude_1d_working", "time of peak altitude [s]", "Sec 6.2.3.4", 11.0,
           tmax("z_m")),
     Check("model2_pid_altitude_1d_working", "overshoot [%]", "Sec 6.2.3.4", 3.0,
-          overshoot("z_m"), tol=0.35, note="jetocp's tuned gains: design limit 3 %, got 2.2 %"),
+          overshoot("z_m"), kind="le", note="jetocp's tuned gains: design limit 3 %, got 2.2 %"),
     Check("model2_pid_altitude_1d_working", "settling time, 2 % band [s]", "Sec 6.2.3.4", 15.0,
           settling("z_m"), note="jetocp's tuned gains settle faster (the printed gains cannot "
           "produce the figure)", explained=True),
@@ -266,10 +267,10 @@ CHECKS: list[Check] = [
           note="level flight at 15 m/s needs atan(D/W) = atan(88 N/1603 N) = 3.15 deg with Eq "
                "6.5's drag (the closed-form row matches to 1e-6); 5 deg would need 1.6x the drag",
           explained=True),
-    Check("model4_pid_2d", "peak altitude [m]", "Sec 6.2.5.4", 10.5, vmax("z_m"), tol=0.07,
+    Check("model4_pid_2d", "peak altitude [m]", "Sec 6.2.5.4", 10.5, vmax("z_m"), explained=True,
           note="transient of the same gains; 11.1 m here (the Simulink set-up is not public)"),
     Check("model4_pid_2d", "time of peak altitude [s]", "Sec 6.2.5.4", 10.0, tmax("z_m"),
-          tol=0.15, note=PLOT),
+          note=PLOT, explained=True),
     Check("model4_pid_2d", "take-off time [s]", "Sec 6.2.5.4", 3.0, takeoff_time, abs_tol=0.5,
           note="the pack cannot sit on the water at the 60 kg/s the section itself reports "
                "(thrust-to-weight 2.4): it lifts off at t = 0", explained=True),
@@ -298,7 +299,7 @@ CHECKS: list[Check] = [
                "(closed-form row); 10 deg would need 1.25x the drag", explained=True),
     Check("model5_pid_3d", "initial mass flow [kg/s]", "Sec 6.2.6.3", 60.0, initial("mdot_kg_s")),
     Check("model5_pid_3d", "minimum mass flow [kg/s]", "Sec 6.2.6.3", 43.0, vmin("mdot_kg_s"),
-          tol=0.08, note=PLOT),
+          note=PLOT, explained=True),
     Check("model5_pid_3d", "final mass flow [kg/s]", "Sec 6.2.6.3", 73.0, final("mdot_kg_s")),
     Check("model5_pid_3d", "peak surge velocity [m/s]", "Sec 6.2.6.4", 15.0, vmax("v_x_m_s")),
     Check("model5_pid_3d", "final surge velocity [m/s]", "Sec 6.2.6.4", 14.2, final("v_x_m_s")),
@@ -329,7 +330,7 @@ CHECKS: list[Check] = [
           initial("auv_delta_r_deg"), note="the printed gains give P e + D N e = 11.125 x 2 - "
           "0.313 x 10 x 2 = 16.0 deg at t = 0", explained=True),
     Check("auv_pid_3d", "sway-velocity settling time [s]", "Sec 6.2.11", 60.0,
-          settling("auv_v_y_m_s"), tol=0.2, note=PLOT + " ('within 60 seconds')"),
+          settling("auv_v_y_m_s"), kind="le", note="'within 60 seconds': a bound"),
     # ---- Run 8 (Fig 6.31-6.34) --------------------------------------------------------------
     Check("combined_hover", "peak mass flow [kg/s]", "Fig 6.31a", 60.5, vmax("mdot_kg_s")),
     Check("combined_hover", "final mass flow [kg/s]", "Fig 6.31a", 56.1, final("mdot_kg_s")),
@@ -340,7 +341,7 @@ CHECKS: list[Check] = [
     Check("combined_hover", "final Reynolds number", "Fig 6.31d", 7.1e5, final("reynolds")),
     Check("combined_hover", "final pump power [W]", "Fig 6.32a", 16.5e3, final("pump_power_W")),
     Check("combined_hover", "peak pump power [W]", "Fig 6.32b", 19.7e3, vmax("pump_power_W"),
-          tol=0.10, note="transient of the climb overshoot; 18.2 kW here"),
+          note="transient of the climb overshoot; 18.2 kW here", explained=True),
     Check("combined_hover", "time of peak pump power [s]", "Fig 6.32b", 7.7,
           tmax("pump_power_W")),
     Check("combined_hover", "peak thrust-to-weight", "Fig 6.33b", 2.43,
