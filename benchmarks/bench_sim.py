@@ -8,7 +8,8 @@ jetocp, and the two trajectories are compared before any timing is reported.
 
     python benchmarks/bench_sim.py [--batch 1000] [--scipy-batch 40]
 
-Prints: one-run wall times (jetocp end to end incl. building the model, and integration only;
+Prints: one-run wall times (jetocp from scratch incl. building the model; a repeat simulate()
+call, which reuses the system memoised in the process; and integration only;
 scipy for RK45 / LSODA / BDF), the ratio to the fastest scipy method, and the batch
 throughput (jetocp: one mapped call over N parameter sets on 2 threads; scipy: a loop, measured
 on --scipy-batch sets and reported per run).
@@ -133,16 +134,16 @@ def main() -> None:
         t_sp[m] = best_of(lambda: run_scipy(m), 2)
     best_m = min(t_sp, key=t_sp.get)
     print(f"\none run of {T_END:g} s ({int(T_END / DT)} output samples), rtol = atol = {TOL:g}:")
-    print(f"  jetocp simulate() + evaluating all {len(r.signals)} signals:           {t_jet_full * 1e3:8.2f} ms")
-    print(f"  jetocp simulate() (states, energies; signals on first use): {t_jet_lazy * 1e3:8.2f} ms")
-    print(f"  jetocp build + integrate (states and energies, as scipy):  {t_jet_states * 1e3:8.2f} ms")
+    print(f"  jetocp simulate() + evaluating all {len(r.signals)} signals (repeat call):  {t_jet_full * 1e3:8.2f} ms")
+    print(f"  jetocp simulate() repeat call (system memoised in the process): {t_jet_lazy * 1e3:8.2f} ms")
+    print(f"  jetocp build + integrate from scratch (states, energies):  {t_jet_states * 1e3:8.2f} ms")
     print(f"  jetocp integration only (model built once):                {t_jet_int * 1e3:8.2f} ms")
     for m, v in t_sp.items():
         print(f"  scipy solve_ivp {m:5s} + numpy RHS:                        {v * 1e3:8.2f} ms")
-    print(f"  ratio (fastest scipy = {best_m}) / jetocp simulate() + all signals: "
+    print(f"  ratio (fastest scipy = {best_m}) / jetocp simulate() + all signals (repeat): "
           f"{t_sp[best_m] / t_jet_full:6.1f}x")
-    print(f"  ratio (fastest scipy = {best_m}) / jetocp simulate():  {t_sp[best_m] / t_jet_lazy:6.1f}x")
-    print(f"  ratio (fastest scipy = {best_m}) / jetocp build + integrate: "
+    print(f"  ratio (fastest scipy = {best_m}) / jetocp simulate() repeat call:  {t_sp[best_m] / t_jet_lazy:6.1f}x")
+    print(f"  ratio (fastest scipy = {best_m}) / jetocp build + integrate from scratch: "
           f"{t_sp[best_m] / t_jet_states:6.1f}x")
     print(f"  ratio (fastest scipy = {best_m}) / jetocp integration: {t_sp[best_m] / t_jet_int:6.1f}x")
 
