@@ -447,6 +447,16 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                          f"{spec.z_min:g}")
     if spec.end == "cruise" and spec.model == "jetpack_1d":
         raise InputError("[ocp] end = 'cruise' needs model = 'jetpack_2d' or 'jetpack_3d'")
+    if spec.minimise == "time" and spec.T_min == spec.T_max:
+        raise InputError(f"[ocp] minimise = 'time' with T_min_s = T_max_s = {spec.T_max:g}: the "
+                         f"final time is fixed, there is nothing to minimise (IPOPT would return "
+                         f"any feasible trajectory); use minimise = 'energy' or free T")
+    z_start = spec.z0 if spec.start == "hover" else 0.0
+    if abs(spec.z_f - z_start) > spec.v_max * spec.T_max:
+        raise InputError(f"end state unreachable: climbing {abs(spec.z_f - z_start):g} m at "
+                         f"|v| <= v_max_m_s = {spec.v_max:g} takes at least "
+                         f"{abs(spec.z_f - z_start) / spec.v_max:.3g} s > T_max_s = "
+                         f"{spec.T_max:g}")
     b = _boundary(params, spec)
     M = models(params)
     p = params.vector()

@@ -230,8 +230,11 @@ def test_default_preset_takeoff_costs_more_than_thesis(canonical):
     (OCPSpec(mdot_rate_max=0.1, T_max=60), ["mdot_rate_max_kg_s2", "T_max_s"]),
     (OCPSpec(z_f=10, z_min=12), ["z_min_m"]),
     (OCPSpec(end="cruise"), ["jetpack_2d"]),
+    (OCPSpec(v_max=0.1), ["v_max_m_s = 0.1", "100 s > T_max_s = 60"]),
+    (OCPSpec(minimise="time", T_min=10, T_max=10, T_guess=10), ["nothing to minimise"]),
+    (OCPSpec(z_f=80.0), ["hover flow", "121.64 kg/s > mdot_max_kg_s = 116"]),
 ], ids=["T-empty", "hover>max", "takeoff>max", "no-climb-margin", "vj", "rate", "zmin",
-        "cruise-1d"])
+        "cruise-1d", "vmax", "time-fixed-T", "beyond-116"])
 def test_impossible_problems_are_rejected_before_solving(spec, words):
     with pytest.raises(InputError) as ei:
         TrajectoryProblem(TH, spec, Transcription(N=10))
