@@ -325,3 +325,26 @@ def test_summary_steady_state_equals_the_closed_forms():
     # Run 5's saturated heave does not settle (undamped, see docs): reported as such
     assert not simulate(SC / "model4_speed_saturation_2d.toml").summary()[
         "steady_state"]["settled"]
+
+
+def test_validate_cli_bad_only_and_csv(capsys, tmp_path):
+    assert main(["validate", "--only", "bogus"]) == 2
+    assert "no validated scenario contains it" in capsys.readouterr().err
+    assert main(["validate", "--only", "model1", "--csv", str(tmp_path / "no" / "x.csv")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["validate", "--only", "model1", "--csv", str(tmp_path)]) == 2
+    assert "is a directory" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("body,words", [
+    ('[vary."jetpack.m_dry"]\ndist = "normal"\nmean = 60.0\nstd = -1.0\n', ["std = -1"]),
+    ('seed = "x"\n[vary."jetpack.m_dry"]\nlow = 60.0\nhigh = 70.0\n', ["seed = 'x'"]),
+])
+def test_batch_file_bad_distribution_and_seed(capsys, tmp_path, body, words):
+    f = tmp_path / "b.toml"
+    f.write_text(f'kind = "batch"\nscenario = "{RUN4}"\nsamples = 3\n' + body)
+    err = _err(capsys, ["batch", str(f)], tmp_path)
+    for w in words:
+        assert w in err
+    assert "seed = -1" in _err(capsys, ["batch", str(RUN4), "--vary", "jetpack.m_dry=60:70",
+                                        "--samples", "3", "--seed", "-1"], tmp_path)

@@ -52,7 +52,10 @@ def _draw(spec: Any, key: str, n: int, rng: np.random.Generator, where: str) -> 
         return rng.uniform(lo, hi, n)
     if dist == "normal":
         check_keys(spec, ["dist", "mean", "std"], f"{where}.vary.\"{key}\"")
-        return rng.normal(_f(spec, "mean", key, where), _f(spec, "std", key, where), n)
+        std = _f(spec, "std", key, where)
+        if std <= 0:
+            raise InputError(f"{where}.vary.\"{key}\".std = {std:g}: expected > 0")
+        return rng.normal(_f(spec, "mean", key, where), std, n)
     raise InputError(f"{where}.vary.\"{key}\".dist = {dist!r}: expected 'uniform' or 'normal'")
 
 
@@ -122,6 +125,8 @@ def run(args: argparse.Namespace) -> int:
         base_path, n = path, args.samples if args.samples is not None else 100
         seed = args.seed if args.seed is not None else 0
         vary = {}
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"seed = {seed!r}: expected a non-negative integer")
     if not isinstance(n, int) or isinstance(n, bool) or n < 1 or n > 10 ** 6:
         raise InputError(f"samples = {n!r}: expected an integer in [1, 1e6]")
     rng = np.random.default_rng(seed)
