@@ -98,3 +98,18 @@ def test_compiled_batch_signals_are_bit_identical(monkeypatch):
 def test_one_call_for_a_run_without_events():
     r = simulate(SC / "model4_pid_2d.toml", ["simulation.t_end=60", "simulation.dt=0.01"])
     assert not r.stats["impacts"] and r.stats["segments"] == 1
+
+
+def test_thread_map_of_several_sets_per_chunk_equals_single_runs():
+    # chunk 3 of 9 sets: the first chunk is a 3-set thread map (its output columns are
+    # un-interleaved per set), the second the serial loop; 140 kg waits on the water
+    md = [65.0, 140.0, 90.0, 70.0, 140.0, 100.0, 60.0, 120.0, 80.0]
+    ov = ["simulation.t_end=6", "simulation.dt=0.02"]
+    scen = SC / "model2_pid_altitude_1d_working.toml"
+    b = simulate_batch(scen, {"jetpack.m_dry": md}, ov, chunk=3, progress=False)
+    assert "thread" in b.stats["parallel"] and "serial" in b.stats["parallel"]
+    for i, m in enumerate(md):
+        r = simulate(scen, ov + [f"jetpack.m_dry={m}"])
+        assert b.metrics["z_m.max"][i] == pytest.approx(r["z_m"].max(), rel=1e-7, abs=1e-12)
+        assert b.metrics["energy.pump_hydraulic_J"][i] == pytest.approx(
+            r.energies["pump_hydraulic_J"], rel=1e-7)
