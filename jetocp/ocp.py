@@ -314,9 +314,17 @@ class _Boundary:
     guessf: np.ndarray | None = None
 
 
-@functools.lru_cache(maxsize=256)
 def _boundary(params: Parameters, spec: OCPSpec) -> _Boundary:
-    """Start/end states (cached: a solve asks three times; callers must not modify the arrays). Flows (and α at a cruise end) are *not* fixed: the equilibrium residual
+    """Start/end states, cached (a solve asks three times; callers must not modify the arrays)."""
+    try:
+        return _boundary_cached(params, spec)
+    except TypeError:          # an unhashable parameter value: compute it directly
+        return _boundary_cached.__wrapped__(params, spec)
+
+
+@functools.lru_cache(maxsize=256)
+def _boundary_cached(params: Parameters, spec: OCPSpec) -> _Boundary:
+    """Start/end states. Flows (and α at a cruise end) are *not* fixed: the equilibrium residual
     fixes them, which stays exact when D1, D2 are decision variables (co-design)."""
     name = spec.model
     phys, inputs = STATE_NAMES[name], INPUT_NAMES[name]
