@@ -355,6 +355,8 @@ class System:
     x0_fun: ca.Function       # (p, q) -> x0 (initial conditions may depend on q)
     _maps: dict = field(default_factory=dict, repr=False)   # mapped signal Functions by width
     divergence_hint: str = ""     # added to a divergence error where a velocity is negative
+    lim_fun: Any = None           # (Function (p, q) -> limits, column names)
+    param_checks: list = field(default_factory=list, repr=False)  # f(params): checks of values
 
     def eval_signals(self, X: np.ndarray, pv: np.ndarray, qv: np.ndarray,
                      R: np.ndarray) -> np.ndarray:
@@ -460,6 +462,7 @@ def build_system(sc: Scenario) -> System:
         for s, e in k.items():
             names[f"{b}.{s}"] = e
     # 2) inputs
+    param_checks: list[Any] = []      # checks of parameter values (re-run on a memo hit)
     sig: dict[str, Any] = {}
     refs: dict[str, float] = {}
     limits: dict[str, tuple[Any, Any]] = {}
@@ -512,7 +515,11 @@ def build_system(sc: Scenario) -> System:
                     if not allow_unreach:
                         # every level a step/ramp/table reference holds is checked too
                         for lv in ([rv] if rv is not None else _held_levels(r)):
-                            _check_reach(params, b, mname, meas, float(lv), inputs, iw)
+                            chk = functools.partial(_check_reach, body=b, mname=mname,
+                                                    meas=meas, ref=float(lv), inputs=inputs,
+                                                    where=iw)
+                            chk(params)
+                            param_checks.append(chk)
                 s = 180 / math.pi if angle else 1.0
                 sig[_col(pre + iname + "_cmd", "deg" if angle else "kg/s")] = s * terms.unsaturated
             else:
@@ -644,7 +651,9 @@ def build_system(sc: Scenario) -> System:
                 sig["auv_net_force_z_N"] = (1 - r) * sig["auv_net_force_z_N"]
         xdots[b] = xdot
     if "jetpack" in kin and "auv" in kin and not allow_unreach:
-        _check_auv_follows(params, sc.tables, where)
+        chk = functools.partial(_check_auv_follows, tables=sc.tables, where=where)
+        chk(params)
+        param_checks.append(chk)
     if "jetpack" in kin and "auv" in kin:
         jk, ak = kin["jetpack"], kin["auv"]
         d = [jk.get(c, 0) - ak.get(c, 0) for c in ("x", "y", "z")]
@@ -710,25 +719,35 @@ def build_system(sc: Scenario) -> System:
     qv = np.array(blocks.q_values, dtype=float)
     pv = params.vector()
     x0 = np.array(x0_f(pv, qv)).reshape(-1)
-    lim_num = {}
     lim_f = ca.Function("lim", [p, q], [ca.vertcat(*[ca.vertcat(lo, hi) for lo, hi in
                                                      limits.values()])]) if limits else None
-    if lim_f is not None:
-        lv = np.array(lim_f(pv, qv)).reshape(-1)
-        for i, c in enumerate(limits):
-            s = 180 / math.pi if c.endswith("_deg") else 1.0
-            lim_num[c] = (s * lv[2 * i], s * lv[2 * i + 1])
+    lim_names = list(limits)
+    lim_num = _limits_at(lim_f, lim_names, pv, qv)
     return System(x=X, rhs=rhs, p=p, q=q, x0=x0, x_names=x_names, q_names=list(blocks.q_names),
                   q_values=qv, p_values=pv, signal_names=snames, signals=sig_f,
                   surfaces=surfaces, modes=modes, acc_free=acc_free_f, signal_expr=sig_expr,
                   energy_names=[n for n, _ in energies], energy_index=e_index,
                   references=refs, limits=lim_num, x0_fun=x0_f,
+                  lim_fun=(lim_f, lim_names), param_checks=param_checks,
                   divergence_hint=(
                       "the preset's drag convention model.drag_sign = 'thesis' (Eq 6.5 as "
                       "printed: k v^2 without the sign) pushes a body moving in a negative "
                       "direction faster instead of braking it; run it with --set "
                       "params.model.drag_sign=signed (or the default preset)"
                       if params.model.drag_sign == "thesis" else ""))
+
+
+def _limits_at(lim_f: ca.Function | None, names: list[str], pv: np.ndarray,
+               qv: np.ndarray) -> dict[str, tuple[float, float]]:
+    """Actuator limits per input column (degrees for angle columns) at p, q."""
+    out: dict[str, tuple[float, float]] = {}
+    if lim_f is None:
+        return out
+    lv = np.array(lim_f(pv, qv)).reshape(-1)
+    for i, c in enumerate(names):
+        s = 180 / math.pi if c.endswith("_deg") else 1.0
+        out[c] = (s * lv[2 * i], s * lv[2 * i + 1])
+    return out
 
 
 def _check_auv_follows(params: Parameters, tables: Mapping[str, Any], where: str) -> None:
@@ -1489,14 +1508,17 @@ _SYSTEM_CACHE: dict[str, tuple[System, Integrator]] = {}
 
 
 def _system_and_integrator(sc: Scenario, opts: IntegratorOptions) -> tuple[System, Integrator]:
-    """build_system + Integrator, memoised on the scenario's tables, the parameter values and
-    the integrator options: re-running a scenario (validate, notebooks, repeated --set-free
-    runs) reuses the SX graph and the CVODES objects instead of rebuilding them (~5 ms)."""
+    """build_system + Integrator, memoised on the scenario's tables, the model conventions and
+    the integrator options: re-running a scenario, also with other parameter values (validate,
+    notebooks, parameter studies) reuses the SX graph and the CVODES objects instead of
+    rebuilding them (~4 ms); the checks of parameter values (reach, AUV follow) are re-run."""
+    import dataclasses
     import json
     try:
+        # the structure only: the SX graph and the CVODES objects depend on the tables and the
+        # model conventions, not on parameter values (they are the symbol p)
         key = json.dumps([{k: v for k, v in sc.tables.items() if k != "plots"},
-                          repr(sc.params.model), sc.params.vector().tolist(),
-                          repr(opts)], sort_keys=True, default=repr)
+                          repr(sc.params.model), repr(opts)], sort_keys=True, default=repr)
     except (TypeError, ValueError):
         system = build_system(sc)
         return system, Integrator(system, opts)
@@ -1507,7 +1529,20 @@ def _system_and_integrator(sc: Scenario, opts: IntegratorOptions) -> tuple[Syste
         if len(_SYSTEM_CACHE) >= 16:
             _SYSTEM_CACHE.pop(next(iter(_SYSTEM_CACHE)))
         _SYSTEM_CACHE[key] = hit
-    return hit
+        return hit
+    system, integ = hit
+    pv = sc.params.vector()
+    if np.array_equal(pv, system.p_values):
+        return hit
+    # other parameter values: the value checks of build_system, then the numeric parts
+    for chk in system.param_checks:
+        chk(sc.params)
+    lim_f, lim_names = system.lim_fun
+    new = dataclasses.replace(
+        system, p_values=pv, x0=np.array(system.x0_fun(pv, system.q_values)).reshape(-1),
+        limits=_limits_at(lim_f, lim_names, pv, system.q_values))
+    new._maps = system._maps          # share the mapped signal Functions
+    return new, integ
 
 
 # --- figures ------------------------------------------------------------------------------------

@@ -113,3 +113,20 @@ def test_thread_map_of_several_sets_per_chunk_equals_single_runs():
         assert b.metrics["z_m.max"][i] == pytest.approx(r["z_m"].max(), rel=1e-7, abs=1e-12)
         assert b.metrics["energy.pump_hydraulic_J"][i] == pytest.approx(
             r.energies["pump_hydraulic_J"], rel=1e-7)
+
+
+def test_memoised_system_with_other_parameter_values_equals_a_fresh_build():
+    S = SC / "model4_pid_2d.toml"
+    ov = ["simulation.t_end=5"]
+    simulate(S, ov)                                   # memo filled with m_dry = 77 kg
+    a = simulate(S, ov + ["jetpack.m_dry=90", "hydraulics.mdot_max=100"])
+    SIM._SYSTEM_CACHE.clear()
+    b = simulate(S, ov + ["jetpack.m_dry=90", "hydraulics.mdot_max=100"])
+    for k in ("z_m", "mdot_kg_s", "mass_kg", "pump_power_W"):
+        np.testing.assert_array_equal(a[k], b[k])
+    assert a.limits == b.limits and a.limits["mdot_kg_s"] == (0.0, 100.0)
+    assert a.stats["impacts"] == b.stats["impacts"]
+    # the checks of parameter values run on a memo hit too
+    from jetocp.errors import InputError
+    with pytest.raises(InputError, match="outside the actuator's reach"):
+        simulate(S, ov + ["hydraulics.mdot_max=50"])
