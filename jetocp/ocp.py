@@ -798,8 +798,11 @@ class TrajectoryProblem:
         self._E_ref = P_ref * Ts
         self._P_ref = P_ref
         xa, ua, pa = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", np_)
-        f_aug = ca.Function("faug", [xa, ua, pa], [ca.vertcat(mdl.f(xa, ua, pa),
-                                                              mdl.power(xa, pa) / P_ref)])
+        # one expression for the dynamics and the pump power, with the subexpressions they
+        # share (the hydraulics) merged: a smaller graph at every collocation point / RK4 stage,
+        # so nlpsol's derivative generation and every evaluation are cheaper
+        f_aug = ca.Function("faug", [xa, ua, pa], [ca.cse(ca.vertcat(mdl.f(xa, ua, pa),
+                                                                     mdl.power(xa, pa) / P_ref))])
         if tr.method == "multiple_shooting":
             F = self._interval_map(f_aug, nx, nu, np_, N, cvodes)
             xn, q = F(X[:, :N], U, ca.repmat(h, 1, N), ca.repmat(p_used, 1, N))
