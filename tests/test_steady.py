@@ -63,7 +63,11 @@ def test_fixed_alpha_cruise_is_an_equilibrium(P, z, alpha):
 def test_auv_closed_form_equals_equilibrium(P, vx, vy, vz, form):
     P = P.override({"model.propeller": form})
     c = S.auv_cruise(P, vx, vy, vz)
-    mdot_p, dr, dd = S.equilibrium_auv(P, vx, vy, vz, guess=(0.8 * c["mdot_p_kg_s"], 0.0, 0.0))
+    # Newton starts 20 % away in flow and angles (a fixed start fails where the AUV at low speed
+    # must point its thrust almost straight down)
+    mdot_p, dr, dd = S.equilibrium_auv(P, vx, vy, vz, guess=(0.8 * c["mdot_p_kg_s"],
+                                                              0.8 * c["delta_r_rad"],
+                                                              0.8 * c["delta_d_rad"]))
     assert mdot_p == pytest.approx(c["mdot_p_kg_s"], rel=REL)
     # (dr, dd) and (dr + pi, pi - dd) or 2-pi shifts point the thrust the same way: compare the
     # thrust directions (Eq 4.45-4.47), not the angles
