@@ -234,6 +234,14 @@ def _newton(residual: ca.SX, unknowns: ca.SX, guess: list[float], what: str) -> 
     sol = np.array(rf(ca.DM(guess))).reshape(-1)
     res = np.abs(np.array(F(sol)).reshape(-1))
     if not np.all(np.isfinite(sol)) or res.max() > 1e-8:
+        # plain Newton overshoots on the trigonometric AUV trims far from the guess; KINSOL's
+        # line search brings it in
+        rf = ca.rootfinder("equilibrium_ls", "kinsol", F, {"strategy": "linesearch",
+                                                           "abstol": 1e-13,
+                                                           "error_on_fail": False})
+        sol = np.array(rf(ca.DM(guess))).reshape(-1)
+        res = np.abs(np.array(F(sol)).reshape(-1))
+    if not np.all(np.isfinite(sol)) or res.max() > 1e-8:
         raise SolverError(f"{what}: Newton did not converge (residual {res.max():.3g})")
     return sol
 

@@ -3,7 +3,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, example, given, settings, strategies as st
 
 from jetocp import default, models, thesis
 from jetocp import steady as S
@@ -58,16 +58,15 @@ def test_fixed_alpha_cruise_is_an_equilibrium(P, z, alpha):
 
 
 @settings(max_examples=30, deadline=None)
+@example(P=thesis(), vx=1.0, vy=5.9e-79, vz=0.0, form="eq4_10")   # found by hypothesis
 @given(P=param_sets(), vx=st.floats(1, 20), vy=st.floats(-4, 4), vz=st.floats(-1, 1),
        form=st.sampled_from(["eq4_10", "momentum"]))
 def test_auv_closed_form_equals_equilibrium(P, vx, vy, vz, form):
     P = P.override({"model.propeller": form})
     c = S.auv_cruise(P, vx, vy, vz)
-    # Newton starts 20 % away in flow and angles (a fixed start fails where the AUV at low speed
-    # must point its thrust almost straight down)
-    mdot_p, dr, dd = S.equilibrium_auv(P, vx, vy, vz, guess=(0.8 * c["mdot_p_kg_s"],
-                                                              0.8 * c["delta_r_rad"],
-                                                              0.8 * c["delta_d_rad"]))
+    # Newton starts 20 % away in flow, at zero angles (at low speed the trim points the thrust
+    # almost straight down, 83 deg from that start)
+    mdot_p, dr, dd = S.equilibrium_auv(P, vx, vy, vz, guess=(0.8 * c["mdot_p_kg_s"], 0.0, 0.0))
     assert mdot_p == pytest.approx(c["mdot_p_kg_s"], rel=REL)
     # (dr, dd) and (dr + pi, pi - dd) or 2-pi shifts point the thrust the same way: compare the
     # thrust directions (Eq 4.45-4.47), not the angles
