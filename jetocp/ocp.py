@@ -465,6 +465,11 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                          f"|v| <= v_max_m_s = {spec.v_max:g} takes at least "
                          f"{abs(spec.z_f - z_start) / spec.v_max:.3g} s > T_max_s = "
                          f"{spec.T_max:g}")
+    if codesign is not None:
+        # the flows, jet velocities and pump powers below depend on D1, D2, which the co-design
+        # chooses: judged at the start size they could reject a problem another size solves
+        _check_hose_length(params, spec)
+        return
     b = _boundary(params, spec)
     M = models(params)
     p = params.vector()
@@ -486,16 +491,7 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
             raise InputError(f"end state unreachable: the {what} ({m:.2f} kg/s) needs a jet "
                              f"velocity of {vj:.2f} m/s > jet_velocity_max_m_s = "
                              f"{spec.jet_velocity_max:g}")
-    L = params.hydraulics.L
-    for key, z in (("z_f_m", spec.z_f), ("z0_m", spec.z0 if spec.start == "hover" else 0.0)):
-        if z > L:
-            # the simulator and the sizing refuse such an altitude too (one physical limit)
-            raise InputError(f"end state unreachable: [ocp] {key} = {z:g} m is above the hose "
-                             f"length hydraulics.L = {L:g} m — the hose cannot reach the pack "
-                             f"(--set hydraulics.L=<m> models a longer hose)")
-    if spec.z_min > L:
-        raise InputError(f"[ocp] z_min_m = {spec.z_min:g} is above the hose length "
-                         f"hydraulics.L = {L:g} m")
+    _check_hose_length(params, spec)
     for m, z, what in ((m0, float(b.guess0[STATE_NAMES[spec.model].index("z")]), what0),
                        (mf, spec.z_f, whatf)):
         Pw = float(M.hydraulics(mdot=m, z=z, v_i=0, p=p)["P_hyd"])
@@ -531,6 +527,21 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                              f"° > alpha_max_deg = {math.degrees(spec.alpha_max):g}")
         if spec.end == "cruise" and spec.v_f > spec.v_max:
             raise InputError(f"[ocp] v_f_m_s = {spec.v_f:g} > v_max_m_s = {spec.v_max:g}")
+
+
+def _check_hose_length(params: Parameters, spec: OCPSpec) -> None:
+    """Altitudes above the hose length hydraulics.L cannot be reached (jetocp run and jetocp size
+    refuse them too)."""
+    L = params.hydraulics.L
+    for key, z in (("z_f_m", spec.z_f), ("z0_m", spec.z0 if spec.start == "hover" else 0.0)):
+        if z > L:
+            # the simulator and the sizing refuse such an altitude too (one physical limit)
+            raise InputError(f"end state unreachable: [ocp] {key} = {z:g} m is above the hose "
+                             f"length hydraulics.L = {L:g} m — the hose cannot reach the pack "
+                             f"(--set hydraulics.L=<m> models a longer hose)")
+    if spec.z_min > L:
+        raise InputError(f"[ocp] z_min_m = {spec.z_min:g} is above the hose length "
+                         f"hydraulics.L = {L:g} m")
 
 
 def _check_climb_time(params: Parameters, spec: OCPSpec, m0: float, cap: float,

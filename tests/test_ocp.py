@@ -424,3 +424,16 @@ def test_altitude_above_the_hose_length_is_rejected_and_bounds_the_path():
     # at 15 m (= L) it still solves on the thesis preset
     r15 = TrajectoryProblem(TH, OCPSpec(z_f=15.0), Transcription(N=40)).solve()
     assert r15.success and r15.states["z"].max() <= 15.0 + 1e-7
+
+
+def test_codesign_is_not_rejected_for_the_start_size():
+    """mdot_max = 55 kg/s is below the hover flow of the start size (100/50 mm: 56.10 kg/s) but
+    not of a smaller nozzle: the co-design must solve it, not reject it at the start size."""
+    with pytest.raises(InputError, match="hover flow"):
+        TrajectoryProblem(TH, OCPSpec(mdot_max=55.0), Transcription(N=10))
+    r = optimise_trajectory(TH, OCPSpec(mdot_max=55.0), Transcription(N=40),
+                            CodesignSpec(grid_D1=0, grid_D2=0), mesh_check=False)
+    pd = TH.override({"jetpack.D1": r.design["D1_m"], "jetpack.D2": r.design["D2_m"]})
+    assert r.design["D2_m"] < 0.05
+    assert steady.hover_mdot(pd, 10.0) <= 55.0 * (1 + 1e-9)
+    assert r.peak_mass_flow_kg_s <= 55.0 + 1e-6 and r.resim_final_error < 1e-3
