@@ -84,12 +84,22 @@ def _drag_CdA(z: Any, P: _PV, conv: Conventions) -> Any:
     return j.C_Dh * j.A_h + j.C_Dhose * zh * j.D1
 
 
+RE_LAMINAR = 2300.0   # below it the turbulent correlations of App. A do not apply (App. A1)
+
+
 def _friction(Re: Any, P: _PV, which: str) -> Any:
-    """Darcy friction factor (App. A). Colebrook is solved by Newton to machine precision."""
+    """Darcy friction factor (App. A). Colebrook is solved by Newton to machine precision.
+
+    The turbulent correlations hold only for turbulent flow; below Re 2300 the laminar 64/Re
+    (Eq A1) is used instead (and Re is floored at 1 so a stopped pump gives a finite f)."""
     if which == "fixed":
         return P.hydraulics.f
+    laminar = 64 / ca.fmax(Re, 1.0)
+    if which == "laminar":
+        return laminar
     rr = P.hydraulics.roughness / P.jetpack.D1
-    return _darcy(which, Re, rr)
+    # if_else discards the untaken branch, so evaluate the correlation where it is defined
+    return ca.if_else(Re < RE_LAMINAR, laminar, _darcy(which, ca.fmax(Re, RE_LAMINAR), rr))
 
 
 def _darcy(which: str, Re: Any, rr: Any) -> Any:
@@ -291,6 +301,10 @@ def _hydraulics(P: _PV, conv: Conventions) -> ca.Function:
     Re = vh * P.jetpack.D1 / P.env.nu
     f = _friction(Re, P, conv.friction)
     h_loss = f * h.L / P.jetpack.D1 * vh ** 2 / (2 * g)        # Darcy-Weisbach, Eq 2.48
+    if conv.friction != "fixed":
+        # laminar: f vh² = 64 ν vh / D1 (Hagen-Poiseuille), exactly 0 with the pump stopped
+        h_lam = 32 * P.env.nu * h.L * vh / (g * P.jetpack.D1 ** 2)
+        h_loss = ca.if_else(Re < RE_LAMINAR, h_lam, h_loss)
     h_jet = (1 + h.K_minor) * vj ** 2 / (2 * g)                # Eq 3.25-3.26
     h_pump = h_jet + ca.fmax(z, 0) + h_loss                    # Eq 3.26
     if conv.intake_velocity_head:

@@ -65,7 +65,6 @@ SEGMENT = 2000          # output samples per integrator call while no body rests
 FIRST_SEGMENT = 20000   # a run's first flying segment: the whole horizon up to this length
 COMPILE_MIN_SAMPLES = 50  # batches from this size evaluate their metrics' signals in C
 MAX_SAMPLES = 2_000_000 # output samples of one run (memory: nx x 8 bytes each)
-MDOT_HYD_MIN = 1e-2     # kg/s: heads and powers below this flow, see build_system
 REST_SEGMENT = 100      # output samples per integrator call while a body rests
 FREEZE_DEPTH = 1e-3     # m past the surface at which the ODE of a flying body freezes
 FREEZE_WIDTH = 1e-5     # m, width of that (smooth) gate
@@ -575,18 +574,7 @@ def build_system(sc: Scenario) -> System:
             mdot = us[0]
             z = k["z"]
             v_i = kin["auv"]["speed"] if "auv" in kin else 0
-            # The Colebrook/Haaland friction factor of models.py is NaN for Re < ~5 (mdot <
-            # 4e-4 kg/s), so the pump power was NaN with the pump off on the default preset
-            # (found dropping the pack from 5 m). Below MDOT_HYD_MIN the heads come from the
-            # hydraulics at MDOT_HYD_MIN (their loss terms there are ~1e-8 m) and the powers,
-            # ṁ g h, are scaled by ṁ/MDOT_HYD_MIN (exactly 0 at zero flow); velocities,
-            # Reynolds number and flow come from the unclipped call. Nothing changes above.
-            mdot_c = ca.fmax(mdot, MDOT_HYD_MIN)
-            h0 = M.hydraulics(mdot=mdot, z=z, v_i=v_i, p=p)
-            hc = M.hydraulics(mdot=mdot_c, z=z, v_i=v_i, p=p)
-            h = {k: h0[k] for k in ("vj", "vh", "Re", "Q")}
-            h.update({k: hc[k] for k in ("f", "h_loss", "h_pump", "p_gauge", "p_abs")})
-            h.update({k: hc[k] * (mdot / mdot_c) for k in ("P_hyd", "P_motor")})
+            h = M.hydraulics(mdot=mdot, z=z, v_i=v_i, p=p)
             sig["thrust_jet_velocity_m_s"] = out["vj"]
             sig["jet_velocity_m_s"] = h["vj"]
             sig["hose_velocity_m_s"] = h["vh"]

@@ -159,3 +159,18 @@ def test_surface_holds_the_pack():
     a = np.array(M.jetpack_1d(x=[5, -1], u=[20], p=p)["xdot"]).ravel()
     b = np.array(M.jetpack_1d_free(x=[5, -1], u=[20], p=p)["xdot"]).ravel()
     assert a.tolist() == b.tolist()
+
+
+@pytest.mark.parametrize("friction", ["fixed", "laminar", "blasius", "swamee_jain", "haaland", "colebrook"])
+def test_hydraulics_finite_down_to_zero_flow(friction):
+    """Turbulent correlations are used only where they hold; below Re 2300 the laminar law, so a
+    stopped or trickling pump gives finite heads and exactly zero power, not NaN."""
+    P = default().override({"model.friction": friction})
+    M, p = models(P), P.vector()
+    for mdot in (0.0, 1e-9, 1e-4, 0.05, 0.2, 1.0, 60.0):
+        h = {k: float(v) for k, v in M.hydraulics(mdot=mdot, z=5, v_i=0, p=p).items()}
+        assert all(math.isfinite(v) for v in h.values()), (mdot, h)
+        if friction != "fixed" and h["Re"] < 2300:
+            nu, L, D1 = P.env.nu, P.hydraulics.L, P.jetpack.D1
+            assert h["h_loss"] == pytest.approx(32 * nu * L * h["vh"] / (P.env.g * D1 ** 2), rel=1e-12, abs=1e-300)
+    assert float(M.hydraulics(mdot=0.0, z=5, v_i=0, p=p)["P_hyd"]) == 0.0
