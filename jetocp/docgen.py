@@ -70,8 +70,6 @@ def render() -> str:
 
 def render_cli() -> str:
     """Every command's --help, as docs/cli.md."""
-    import contextlib
-    import io
     import os
 
     from .cli import build_parser

@@ -44,6 +44,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
+from .codegen import compiled
 from .control import Blocks, pid, signal_block
 from .errors import InputError, SolverError
 from .metrics import stepinfo
@@ -91,57 +92,6 @@ def _fast_call(F: ca.Function, inputs: Mapping[int, np.ndarray], out: int = 0,
     if stats is not None:            # F.stats() is not set by a buffer call; the buffer's is
         stats.update(buf.stats())
     return res.T
-
-
-def _compiled(F: ca.Function, tag: str) -> tuple[ca.Function, str]:
-    """F compiled to C (CasADi CodeGenerator + the C compiler at -O3, FMA contraction off:
-    the same IEEE operations as CasADi's virtual machine, results agree to the last bit),
-    cached as a shared library in the sweep cache directory of :mod:`jetocp.sizing` (keyed by
-    the source's hash; written privately and renamed, so concurrent runs never load a half-
-    written file). Falls back to F when no compiler is found, the cache is not writable,
-    JETOCP_NO_COMPILE is set or compiling fails. Returns (function, 'compiled-c' | reason)."""
-    import hashlib
-    import os
-    import shutil
-    import subprocess
-    import tempfile
-    import warnings
-    from .sizing import _cache_dir
-    if os.environ.get("JETOCP_NO_COMPILE"):
-        return F, "casadi-vm (JETOCP_NO_COMPILE)"
-    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
-    cache = _cache_dir()
-    if cc is None or cache is None:
-        return F, "casadi-vm (no C compiler)"
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            cg = ca.CodeGenerator(f"{tag}.c", {"with_header": False})
-            cg.add(F)
-            cg.generate(tmp + os.sep)
-            src = Path(tmp, f"{tag}.c").read_text()
-        key = hashlib.sha256((src + cc).encode()).hexdigest()[:16]
-        name = f"jetocp_{tag}_{key}"
-        so = cache / f"{name}.so"
-        if not so.exists():
-            fd_c, c_path = tempfile.mkstemp(suffix=".c", prefix=name, dir=cache)
-            fd_so, tmp_so = tempfile.mkstemp(suffix=".so", prefix=name, dir=cache)
-            os.close(fd_so)
-            try:
-                with os.fdopen(fd_c, "w") as fh:
-                    fh.write(src.replace(F.name(), name))
-                subprocess.run([cc, "-O3", "-ffp-contract=off", "-fPIC", "-shared", c_path,
-                                "-o", tmp_so, "-lm"], check=True, capture_output=True,
-                               timeout=120)
-                os.replace(tmp_so, so)
-            finally:
-                for f in (c_path, tmp_so):
-                    if os.path.exists(f):
-                        os.remove(f)
-        return ca.external(name, str(so)), "compiled-c"
-    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
-        warnings.warn(f"jetocp: compiling {tag} failed ({exc}); using CasADi's virtual machine",
-                      RuntimeWarning, stacklevel=2)
-        return F, "casadi-vm (compile failed)"
 
 
 def _chunk(m: int) -> int:
@@ -1794,7 +1744,7 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     # sample); compiled to C 0.6 ms, bit-identical (gcc ~0.1 s once, cached on disk)
     stats["signals_eval"] = "casadi-vm"
     if N >= COMPILE_MIN_SAMPLES:
-        sub, stats["signals_eval"] = _compiled(sub, "batch_signals")
+        sub, stats["signals_eval"] = compiled(sub, "batch_signals")
     cols: dict[str, list[float]] = {}
     maps: dict[tuple[int, int], ca.Function] = {}
     # Thread map or a serial loop of buffer calls: CasADi's thread map is slower than the loop
@@ -1850,7 +1800,6 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                     Rc[j, :, k + 1:last + 1] = rc[j][:, None]
         return Xc, Rc
 
-    t0 = time.perf_counter()
     with Progress(len(chunks), f"batch {sc.name} x{N}",
                   delay=1.0 if progress else math.inf) as bar:
         for ci, (a, b) in enumerate(chunks):

@@ -19,12 +19,8 @@ F_T = m g exactly (Eq 3.16) whatever the exit-area convention.
 from __future__ import annotations
 
 import functools
-import hashlib
 import math
 import os
-import shutil
-import subprocess
-import tempfile
 import time
 import warnings
 from dataclasses import dataclass, field, replace
@@ -34,6 +30,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
+from .codegen import compiled as compile_to_c
 from .errors import InputError, SolverError
 from .models import models
 from .params import Conventions, Parameters, numeric_names
@@ -447,19 +444,6 @@ _CHUNK = 65536
 _COMPILE_MIN_POINTS = 200_000
 
 
-def _cache_dir() -> Path | None:
-    base = os.environ.get("JETOCP_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "jetocp")
-    for d in (Path(base) / "sweep", Path(tempfile.gettempdir()) / f"jetocp-{os.getuid()}"):
-        try:
-            d.mkdir(parents=True, exist_ok=True)
-            if os.access(d, os.W_OK):
-                return d
-        except OSError:
-            continue
-    return None
-
-
 @functools.lru_cache(maxsize=16)
 def _mapped(conv: Conventions, chunk: int, compiled: bool) -> tuple[ca.Function, str]:
     """The point Function mapped over ``chunk`` points (z and p broadcast), in CasADi's virtual
@@ -469,41 +453,7 @@ def _mapped(conv: Conventions, chunk: int, compiled: bool) -> tuple[ca.Function,
     Fm = F.map("sizing_map", "serial", chunk, [2, 3], [])
     if not compiled:
         return Fm, "casadi-vm"
-    cc = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
-    cache = _cache_dir()
-    if cc is None or cache is None:
-        return Fm, "casadi-vm (no C compiler)"
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            cg = ca.CodeGenerator("sizing_map.c", {"with_header": False})
-            cg.add(Fm)
-            cg.generate(tmp + os.sep)
-            src = Path(tmp, "sizing_map.c").read_text()
-        key = hashlib.sha256((src + cc).encode()).hexdigest()[:16]
-        name = f"jetocp_sizing_{key}"
-        so = cache / f"{name}.so"
-        if not so.exists():
-            # private temporary files, then an atomic rename: concurrent sweeps never see a
-            # half-written library
-            fd_c, c_path = tempfile.mkstemp(suffix=".c", prefix=name, dir=cache)
-            fd_so, tmp_so = tempfile.mkstemp(suffix=".so", prefix=name, dir=cache)
-            os.close(fd_so)
-            try:
-                with os.fdopen(fd_c, "w") as fh:
-                    fh.write(src.replace("sizing_map", name))
-                subprocess.run([cc, "-O3", "-ffp-contract=off", "-fPIC", "-shared", c_path,
-                                "-o", tmp_so, "-lm"], check=True, capture_output=True,
-                               timeout=120)
-                os.replace(tmp_so, so)
-            finally:
-                for f in (c_path, tmp_so):
-                    if os.path.exists(f):
-                        os.remove(f)
-        return ca.external(name, str(so)), "compiled-c"
-    except (OSError, subprocess.SubprocessError, RuntimeError) as exc:
-        warnings.warn(f"jetocp sweep: compiling the sweep Function failed ({exc}); using "
-                      f"CasADi's virtual machine", RuntimeWarning, stacklevel=2)
-        return Fm, "casadi-vm (compile failed)"
+    return compile_to_c(Fm, "sizing_map")
 
 
 def _eval_points(params: Parameters, D1: np.ndarray, D2: np.ndarray, z: float,
