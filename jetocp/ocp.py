@@ -416,9 +416,9 @@ def _full_throttle(params: Parameters) -> ca.Function:
 
 
 def flow_floor(params: Parameters, spec: OCPSpec) -> float:
-    """The lower flow bound the NLP uses: ``spec.mdot_min``, raised to a tiny positive flow where
-    the preset's hydraulics are undefined at ṁ = mdot_min (the Colebrook friction of the default
-    preset is NaN below Re ≈ 1, i.e. ṁ ≲ 1e-4 kg/s): 10× the smallest power of ten at which the
+    """The lower flow bound [kg/s] the NLP uses: ``spec.mdot_min``, raised to a tiny positive flow
+    where the preset's hydraulics are undefined at ṁ = mdot_min (found with a Colebrook friction
+    that was NaN below Re ≈ 1, i.e. ṁ ≲ 1e-4 kg/s): 10× the smallest power of ten at which the
     pump power is finite at the start, final and lowest altitudes. The thrust of such a flow is
     negligible (ṁ·vj ≈ 1e-6 N at 1e-3 kg/s), so the optimum is unchanged in every digit reported."""
     M, p = models(params), params.vector()

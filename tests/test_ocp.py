@@ -371,25 +371,34 @@ def test_fixed_time_wait_on_the_surface_still_converges_at_degree_2():
     assert r.states["z"].min() >= -1e-7
 
 
-def test_default_preset_near_zero_flow_is_well_defined():
-    """The default preset's Colebrook friction is NaN below Re ≈ 1 (ṁ ≲ 1e-4 kg/s); the mixed
-    objective with a 200 kg/s² pump coasts at almost zero flow. The NLP's flow floor keeps the
-    pump power defined, so IPOPT and the re-simulation succeed."""
+def test_default_preset_near_zero_flow_is_well_defined(monkeypatch):
+    """The mixed objective with a 200 kg/s² pump coasts at almost zero flow. Its pump power
+    must stay defined there: the default preset's Colebrook friction was NaN below Re ≈ 1 (now
+    laminar below Re 2300 in jetocp.models); the NLP's flow floor guards any correlation that
+    is undefined at mdot_min."""
+    import jetocp.ocp as ocp_mod
     from jetocp.models import models
-    from jetocp.ocp import flow_floor
     D = default()
-    M = models(D)
-    assert not math.isfinite(float(M.hydraulics(mdot=0.0, z=5.0, v_i=0, p=D.vector())["P_hyd"]))
-    floor = flow_floor(D, OCPSpec())
-    assert 0 < floor <= 1e-2
-    assert math.isfinite(float(M.hydraulics(mdot=floor, z=5.0, v_i=0, p=D.vector())["P_hyd"]))
-    assert flow_floor(TH, OCPSpec()) == 0.0             # thesis: fixed f, nothing to guard
     spec = OCPSpec(minimise="mixed", time_price=20e3, mdot_rate_max=200.0)
     r = TrajectoryProblem(D, spec, Transcription(N=60)).solve()
     assert r.success, r.status
-    assert r.states["mdot"].min() >= floor * (1 - 1e-6)
     assert r.states["mdot"].min() < 0.1                  # it does coast at (almost) no flow
     assert r.resim_final_error < 1e-3
+    assert ocp_mod.flow_floor(TH, OCPSpec()) == 0.0      # finite at zero flow: no floor
+    assert ocp_mod.flow_floor(D, OCPSpec()) == 0.0
+
+    class NaNBelow:       # a model whose pump power is undefined below 2e-4 kg/s
+        def __init__(self, real):
+            self.real = real
+
+        def hydraulics(self, mdot, z, v_i, p):
+            out = dict(self.real.hydraulics(mdot=mdot, z=z, v_i=v_i, p=p))
+            if mdot < 2e-4:
+                out["P_hyd"] = float("nan")
+            return out
+    monkeypatch.setattr(ocp_mod, "models", lambda params: NaNBelow(models(params)))
+    assert ocp_mod.flow_floor(D, OCPSpec()) == pytest.approx(1e-2)   # 10 x first finite 1e-3
+    assert ocp_mod.flow_floor(D, OCPSpec(mdot_min=0.5)) == 0.5
 
 
 def test_3d_heading_re_solve_equals_fresh_solve():
