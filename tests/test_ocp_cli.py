@@ -159,7 +159,7 @@ def test_hover_on_the_surface_has_no_saving_to_divide_by(tmp_path):
     assert r["final_time_s"] == pytest.approx(1.0)        # nothing to do: the shortest T
 
 
-def test_no_pid_comparison_for_another_start(tmp_path):
+def test_no_pid_comparison_for_another_start(tmp_path, capsys):
     """The PID run takes off from the surface: a hover start is another problem (it used to
     report an '88 % saving' for hover -> hover)."""
     out = tmp_path / "h"
@@ -168,6 +168,7 @@ def test_no_pid_comparison_for_another_start(tmp_path):
                  "--set", "transcription.N=30", "--set", "verification.mesh_check=false"]) == 0
     r = json.loads((out / "result.json").read_text())
     assert "comparison" not in r and "surface_rest" in r["comparison_skipped"]
+    assert "no closed-loop comparison" in capsys.readouterr().out
     assert not (out / "comparison.png").exists()
 
 

@@ -94,4 +94,6 @@ def _print(res: Any, out: Path) -> None:
             line += (f"; same duration: {c['optimal_same_time']['energy_J']:.0f} J "
                      f"({c['saving_same_time_pct']:.1f} % saved)")
         print(line)
+    if res.extras.get("comparison_skipped"):
+        print(f"  no closed-loop comparison: {res.extras['comparison_skipped']}")
     print(f"  wrote {out}/")
