@@ -1561,23 +1561,17 @@ OCP_TABLES: dict[str, list[str]] = {
 def split_overrides(overrides: Sequence[str] | None) -> tuple[list[str], dict[str, dict[str, Any]]]:
     """``--set`` items: ``ocp.z_f_m=15``, ``transcription.N=50`` ... edit the scenario tables,
     ``preset=default`` the preset; everything else is a parameter (``jetpack.m_dry=90``)."""
-    from .params import parse_value
-    params: list[str] = []
+    from .scenario import split_overrides as split
+    params, edits = split(overrides, OCP_TABLES)
     tables: dict[str, dict[str, Any]] = {}
-    for item in overrides or []:
-        if "=" not in item:
-            raise InputError(f"--set '{item}': expected KEY=VALUE, e.g. ocp.z_f_m=15 or "
-                             f"jetpack.m_dry=90")
-        k, v = (s.strip() for s in item.split("=", 1))
-        top = k.split(".")[0]
+    for k, v in edits:
         if k == "preset":
-            tables.setdefault("", {})["preset"] = parse_value(v)
-        elif top in OCP_TABLES:
-            if k.count(".") != 1:
-                raise InputError(f"--set {k}: expected {top}.<key>")
-            tables.setdefault(top, {})[k.split(".")[1]] = parse_value(v)
+            tables.setdefault("", {})["preset"] = v
+        elif k.count(".") != 1:
+            raise InputError(f"--set {k}: expected {k.split('.')[0]}.<key>")
         else:
-            params.append(f"{k.removeprefix('params.')}={v}")
+            top, key = k.split(".")
+            tables.setdefault(top, {})[key] = v
     return params, tables
 
 

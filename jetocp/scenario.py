@@ -24,7 +24,7 @@ from .errors import InputError
 from .params import Parameters, preset as _preset
 
 __all__ = ["Scenario", "load_scenario", "check_keys", "get_number", "scenario_dirs",
-           "bundled_scenarios", "find_scenario", "KINDS"]
+           "bundled_scenarios", "find_scenario", "split_overrides", "KINDS"]
 
 KINDS = ("simulate", "sweep", "size", "optimise", "batch")
 _TOP_KEYS = {"kind", "description", "preset", "params"}
@@ -180,3 +180,33 @@ def find_scenario(name: str | Path) -> Path:
             if q.stem == p.stem:
                 return q
     raise InputError(f"scenario '{name}': not found (see `jetocp list`)")
+
+
+def split_overrides(items: Iterable[str] | None, tables: Iterable[str],
+                    own_keys: Mapping[str, Iterable[str]] | None = None
+                    ) -> tuple[list[str], list[tuple[str, Any]]]:
+    """Split ``--set KEY=VALUE`` items into parameter items and edits of the scenario document.
+
+    An item edits the document when its key is ``preset`` or starts with one of the scenario's
+    ``tables``; everything else (``jetpack.m_dry=90``, or with a ``params.`` prefix) is a
+    parameter, so a typo there gets the parameter suggestion. Where a table shares its name with
+    a parameter section (the simulator's ``[jetpack]``), ``section.field`` stays a parameter
+    unless ``field`` is one of the table's ``own_keys`` or the key goes deeper.
+    Returns (parameter items as 'key=value', [(dotted key, parsed value)])."""
+    from .params import SECTIONS, parse_value
+    tables, own = set(tables), {k: set(v) for k, v in (own_keys or {}).items()}
+    params: list[str] = []
+    edits: list[tuple[str, Any]] = []
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set '{item}': expected KEY=VALUE, e.g. jetpack.m_dry=90")
+        k, v = (x.strip() for x in item.split("=", 1))
+        parts = k.split(".")
+        if k.startswith("params."):
+            params.append(f"{k[len('params.'):]}={v}")
+        elif k == "preset" or (parts[0] in tables and not (
+                parts[0] in SECTIONS and len(parts) == 2 and parts[1] not in own.get(parts[0], ()))):
+            edits.append((k, parse_value(v)))
+        else:
+            params.append(f"{k}={v}")
+    return params, edits

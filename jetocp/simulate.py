@@ -50,7 +50,7 @@ from .errors import InputError, SolverError
 from .metrics import stepinfo
 from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, models
 from .params import SECTIONS, Parameters, field_specs, numeric_names
-from .scenario import Scenario, check_keys, closest, load_scenario, load_toml
+from .scenario import Scenario, check_keys, closest, load_scenario, load_toml, split_overrides
 
 __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "System", "build_system",
            "load_sim_scenario", "SIM_TABLES", "integrate", "Integrator"]
@@ -125,42 +125,6 @@ def _load_toml_cached(path: str | Path) -> dict[str, Any]:
     return copy.deepcopy(doc)
 
 
-@functools.lru_cache(maxsize=1)
-def _param_keys_cached() -> frozenset[str]:
-    return frozenset(_param_keys())
-
-
-def _param_keys() -> set[str]:
-    keys = set()
-    for spec in field_specs():
-        keys.add(spec["key"])
-        if spec["unit"] == "rad":
-            keys.add(spec["key"] + "_deg")
-    return keys
-
-
-def _split_overrides(overrides: Iterable[str] | None) -> tuple[list[str], list[tuple[str, Any]]]:
-    """``--set`` items: parameter keys (``jetpack.m_dry=90`` or ``params.jetpack.m_dry=90``) go to
-    the parameter set; any other dotted key edits the scenario document
-    (``simulation.t_end=10``, ``jetpack.inputs.mdot.P=2``)."""
-    from .params import parse_value
-    pkeys = _param_keys_cached()
-    params, doc = [], []
-    for item in overrides or []:
-        if "=" not in item:
-            raise InputError(f"--set '{item}': expected KEY=VALUE, e.g. jetpack.m_dry=90 or "
-                             f"simulation.t_end=10")
-        k, v = (s.strip() for s in item.split("=", 1))
-        if k.startswith("params."):
-            params.append(f"{k[len('params.'):]}={v}")
-        elif k in pkeys or (k.count(".") == 1 and k.split(".")[0] in SECTIONS
-                            and k.split(".")[1] not in BODY_KEYS.get(k.split(".")[0], [])):
-            params.append(f"{k}={v}")      # a parameter (typos get the parameter suggestion)
-        else:
-            doc.append((k, parse_value(v)))
-    return params, doc
-
-
 def _set_path(doc: dict[str, Any], key: str, value: Any) -> None:
     parts = key.split(".")
     node = doc
@@ -192,16 +156,13 @@ def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
         raise InputError(f"{path or 'scenario'}: kind = {kind!r} is not a simulation"
                          + (f"; run it with `jetocp {cmd}`" if cmd else
                             " (expected kind = 'simulate')"))
-    pov, dov = _split_overrides(overrides)
+    # parameter keys (jetpack.m_dry=90) go to the parameter set; others edit the document
+    # (simulation.t_end=10, jetpack.inputs.mdot.P=2)
+    pov, dov = split_overrides(overrides, SIM_TABLES, BODY_KEYS)
     for k, v in dov:
-        top = k.split(".")[0]
         if k == "preset":              # --set preset=default: the same run on the other preset
             doc["preset"] = v
             continue
-        if top not in SIM_TABLES:
-            raise InputError(f"--set {k}: unknown key{closest(k, sorted(_param_keys()))} (a "
-                             f"parameter 'section.field' or a scenario key under "
-                             f"{', '.join(SIM_TABLES)})")
         _set_path(doc, k, v)
     try:
         sc = load_scenario(doc, pov, expect="simulate", tables=SIM_TABLES)

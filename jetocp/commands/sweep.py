@@ -43,30 +43,24 @@ def split_overrides(overrides: list[str] | None) -> tuple[list[str], dict[str, A
     """``--set`` items for the tables (``grid.D1_n=200``, ``nlp.max_iter=50``,
     ``constraints.jet_velocity.max=20``, ``constraints.hose_velocity.enabled=false``); the rest
     are parameters (``jetpack.m_dry=90``)."""
-    from ..params import parse_value
-    params: list[str] = []
+    from ..scenario import split_overrides as split
+    params, edits = split(overrides, ("grid", "nlp", "output", "constraints"))
     tabs: dict[str, Any] = {}
-    for item in overrides or []:
-        if "=" not in item:
-            raise InputError(f"--set '{item}': expected KEY=VALUE, e.g. grid.D1_n=200 or "
-                             f"jetpack.m_dry=90")
-        k, v = (s.strip() for s in item.split("=", 1))
+    for k, v in edits:
         parts = k.split(".")
         if parts[0] in ("grid", "nlp", "output"):
             if len(parts) != 2:
                 raise InputError(f"--set {k}: expected {parts[0]}.<key>")
-            tabs.setdefault(parts[0], {})[parts[1]] = parse_value(v)
-        elif parts[0] == "constraints":
-            if len(parts) == 2 and parts[1] == "defaults":
-                tabs.setdefault("constraints", {})["defaults"] = parse_value(v)
-            elif len(parts) == 3:
-                tabs.setdefault("constraints", {}).setdefault(parts[1], {})[parts[2]] = \
-                    parse_value(v)
-            else:
-                raise InputError(f"--set {k}: expected constraints.<name>.<key> (e.g. "
-                                 f"constraints.jet_velocity.max=20)")
+            tabs.setdefault(parts[0], {})[parts[1]] = v
+        elif k == "preset":
+            tabs.setdefault("", {})["preset"] = v
+        elif parts[0] == "constraints" and len(parts) == 2 and parts[1] == "defaults":
+            tabs.setdefault("constraints", {})["defaults"] = v
+        elif parts[0] == "constraints" and len(parts) == 3:
+            tabs.setdefault("constraints", {}).setdefault(parts[1], {})[parts[2]] = v
         else:
-            params.append(f"{k.removeprefix('params.')}={v}")
+            raise InputError(f"--set {k}: expected constraints.<name>.<key> (e.g. "
+                             f"constraints.jet_velocity.max=20)")
     return params, tabs
 
 
@@ -99,6 +93,7 @@ def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
         raise InputError(f"{path}: kind = {kind!r} cannot be used by sweep/size, expected "
                          f"'sweep' or 'size'")
     pov, tov = split_overrides(overrides)
+    doc.update(tov.pop("", {}))           # --set preset=default
     for t, kv in tov.items():
         tab = doc.setdefault(t, {})
         if not isinstance(tab, dict):
