@@ -49,7 +49,7 @@ from .control import Blocks, pid, signal_block
 from .errors import InputError, SolverError
 from .metrics import stepinfo
 from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, models
-from .params import SECTIONS, Parameters, field_specs, numeric_names
+from .params import SECTIONS, Parameters, numeric_names
 from .scenario import Scenario, check_keys, closest, load_scenario, load_toml, split_overrides
 
 __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "System", "build_system",
