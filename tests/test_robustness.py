@@ -209,3 +209,15 @@ def test_fuzz_scenario_loader(doc):
         assert str(exc) and "\n" not in str(exc)
     else:
         assert s.params.jetpack.D2 < s.params.jetpack.D1
+
+
+def test_split_overrides_rule():
+    """One rule for every command: table keys edit the scenario, the rest are parameters."""
+    from jetocp.scenario import split_overrides
+    params, edits = split_overrides(
+        ["jetpack.m_dry=90", "jetpack.model=2d", "jetpack.inputs.mdot.P=2", "simulation.t_end=5",
+         "preset=default", "params.auv.m=100", "jetpack.mdry=1"],
+        ["simulation", "jetpack", "auv"], {"jetpack": ["model", "initial", "inputs"]})
+    assert params == ["jetpack.m_dry=90", "auv.m=100", "jetpack.mdry=1"]
+    assert edits == [("jetpack.model", "2d"), ("jetpack.inputs.mdot.P", 2), ("simulation.t_end", 5),
+                     ("preset", "default")]
