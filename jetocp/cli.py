@@ -44,6 +44,15 @@ def add_set_option(p: argparse.ArgumentParser) -> None:
                         "jetpack.psi_deg=20); repeatable")
 
 
+def add_scenario_args(p: argparse.ArgumentParser, kinds: str,
+                      figures: str = "skip the PNG figures", example: str = "") -> None:
+    """The arguments every scenario command shares: SCENARIO, --out, --no-figures, --set."""
+    p.add_argument("scenario", help=f"scenario TOML file (kind = {kinds}){example}")
+    p.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
+    p.add_argument("--no-figures", action="store_true", help=figures)
+    add_set_option(p)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)

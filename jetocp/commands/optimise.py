@@ -13,7 +13,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from ..cli import add_set_option
+from ..cli import add_scenario_args
 from ..errors import InputError
 from ..ocp import load_ocp_scenario, optimise
 
@@ -27,10 +27,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "scenario field (ocp.z_f_m=15, transcription.N=200) and parameter "
                        "(jetpack.m_dry=90). Exit 3 if IPOPT does not converge or the "
                        "verification fails.")
-    p.add_argument("scenario", help="scenario TOML (kind = 'optimise')")
-    p.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    add_set_option(p)
+    add_scenario_args(p, "'optimise'")
     p.set_defaults(func=run)
 
 

@@ -9,17 +9,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..cli import add_set_option
+from ..cli import add_scenario_args
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="simulate a scenario (closed-loop PID, open loop, combined)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scenario", help="scenario TOML file (kind = 'simulate'), e.g. "
-                   "scenarios/model1_open_loop_1d.toml")
-    p.add_argument("--out", default=None, help="output directory (default: results/<scenario>)")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    add_set_option(p)
+    add_scenario_args(p, "'simulate'", example=", e.g. scenarios/model1_open_loop_1d.toml")
     p.set_defaults(func=run)
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..cli import add_set_option
+from ..cli import add_scenario_args
 from .sweep import load, resolved_tables  # noqa: F401  (resolved_tables: `jetocp show`)
 
 
@@ -23,10 +23,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "checked hover altitude; report active constraints, multipliers, "
                        "sensitivities and a fine-grid check. Exit 3 if no design is feasible "
                        "or IPOPT fails.")
-    p.add_argument("scenario", help="scenario TOML (kind = 'size' or 'sweep')")
-    p.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
-    p.add_argument("--no-figures", action="store_true", help="skip the map of the check grid")
-    add_set_option(p)
+    add_scenario_args(p, "'size' or 'sweep'", figures="skip the map of the check grid")
     p.set_defaults(func=run)
 
 

@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..cli import add_set_option
+from ..cli import add_scenario_args
 from ..errors import InputError
 
 #: scenario tables of the sizing kinds (keys: docs/sizing.md)
@@ -30,12 +30,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        "hover (one CasADi Function mapped over the grid), apply the Chapter-5 "
                        "constraints and write grid.csv, summary.json and one contour map per "
                        "quantity (PNG + SVG). Scenario kind 'sweep' or 'size'.")
-    p.add_argument("scenario", help="scenario TOML (kind = 'sweep' or 'size')")
-    p.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
-    p.add_argument("--no-figures", action="store_true", help="skip the contour maps")
+    add_scenario_args(p, "'sweep' or 'size'", figures="skip the contour maps")
     p.add_argument("--compile", choices=("auto", "yes", "no"), default="auto",
                    help="compile the mapped Function to C (auto: grids of 2e5+ points)")
-    add_set_option(p)
     p.set_defaults(func=run)
 
 
