@@ -40,3 +40,11 @@ def test_python_snippet_runs():
         exec(compile(block, "README.md", "exec"), {})
     finally:
         os.chdir(cwd)
+
+
+def test_console_script_installed():
+    """`pip install -e .` puts the `jetocp` command beside the interpreter (pyproject scripts)."""
+    exe = Path(sys.executable).parent / "jetocp"
+    assert exe.is_file(), f"no console script at {exe}"
+    r = subprocess.run([str(exe), "--version"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.startswith("jetocp ")
