@@ -18,16 +18,11 @@ import pytest
 
 from jetocp import default, thesis
 from jetocp import steady as S
-from jetocp.cli import main
+from tests.helpers import run_cli as cli
 from jetocp.models import darcy_function, models
 from jetocp.scenario import bundled_scenarios
 
 
-def cli(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return rc, out, err
 
 
 # --- the dissertation's numbers through `jetocp steady` ----------------------------------------
@@ -260,11 +255,6 @@ import stat  # noqa: E402
 from pathlib import Path as _Path  # noqa: E402
 
 
-def cli(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return rc, out, err
 
 
 @pytest.mark.parametrize("argv", [["--altitude", "1e300"], ["--speed", "1e200"],

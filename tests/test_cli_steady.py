@@ -5,13 +5,9 @@ import sys
 
 import pytest
 
-from jetocp.cli import main
+from tests.helpers import run_cli as run
 
 
-def run(capsys, *argv):
-    rc = main(list(argv))
-    out, err = capsys.readouterr()
-    return rc, out, err
 
 
 def test_thesis_hover_json(capsys):

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 from jetocp import steady
 from jetocp.errors import InputError, SolverError
-from jetocp.ocp import (CodesignSpec, OCPSpec, TrajectoryProblem, Transcription, check_feasible,
+from jetocp.ocp import (CodesignSpec, OCPSpec, TrajectoryProblem, Transcription,
                         optimise_trajectory, sizing_at_hover)
 from jetocp.params import default, thesis
 

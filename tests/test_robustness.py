@@ -6,8 +6,6 @@ traceback reaches the user. The count is printed at the end of the test run (con
 """
 from __future__ import annotations
 
-import os
-import stat
 import subprocess
 import sys
 from dataclasses import dataclass, field

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from jetocp import sizing
-from jetocp.cli import main
+from tests.helpers import run_cli as run
 from jetocp.errors import InputError
 from jetocp.params import default, thesis
 from jetocp.steady import hover_point
@@ -24,11 +24,6 @@ ROOT = Path(__file__).resolve().parent.parent
 SC = ROOT / "scenarios"
 
 
-def run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return rc, out, err
 
 
 # --- z = 0: hover on the surface (take-off), no lifted water -----------------------------------

@@ -8,17 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from jetocp.cli import main
+from tests.helpers import run_cli as run
 
 ROOT = Path(__file__).resolve().parent.parent
 SC = ROOT / "scenarios"
 
 
-def run(capsys, *argv):
-    rc = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    assert "Traceback" not in out + err
-    return rc, out, err
 
 
 def test_sweep_thesis_writes_grid_summary_figures(capsys, tmp_path):
