@@ -842,7 +842,7 @@ class TrajectoryProblem:
             Ucol = ca.reshape(Ucol, nu, d * N)
             fc = fm(Xc, Ucol, ca.repmat(p_used, 1, d * N))
             # collocation equations, in scaled states: Σ_r C[r,j] X_r = h f(X_j)
-            coll, cont = [], []
+            coll = []
             q_all = fc[nx, :]
             Xnext = Dc[0] * Xs[:, :N]
             for j in range(1, d + 1):
@@ -1179,7 +1179,7 @@ class TrajectoryProblem:
             S = self._make_solver("fallback")
             sol = S(**args)
             st = S.stats()
-            start += f"; retried with IPOPT's default start"
+            start += "; retried with IPOPT's default start"
         wall = time.perf_counter() - t0
         res = self._result(sol, st, wall, params, spec, cd)
         res.verification["ipopt_start"] = start
@@ -1558,41 +1558,31 @@ OCP_TABLES: dict[str, list[str]] = {
     "codesign": CodesignSpec.keys(), "verification": VERIFY_KEYS, "compare": COMPARE_KEYS}
 
 
-def split_overrides(overrides: Sequence[str] | None) -> tuple[list[str], dict[str, dict[str, Any]]]:
+def split_overrides(overrides: Sequence[str] | None) -> tuple[list[str], list[tuple[str, Any]]]:
     """``--set`` items: ``ocp.z_f_m=15``, ``transcription.N=50`` ... edit the scenario tables,
     ``preset=default`` the preset; everything else is a parameter (``jetpack.m_dry=90``)."""
     from .scenario import split_overrides as split
     params, edits = split(overrides, OCP_TABLES)
-    tables: dict[str, dict[str, Any]] = {}
-    for k, v in edits:
-        if k == "preset":
-            tables.setdefault("", {})["preset"] = v
-        elif k.count(".") != 1:
+    for k, _ in edits:
+        if k != "preset" and k.count(".") != 1:
             raise InputError(f"--set {k}: expected {k.split('.')[0]}.<key>")
-        else:
-            top, key = k.split(".")
-            tables.setdefault(top, {})[key] = v
-    return params, tables
+    return params, edits
 
 
 def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> dict[str, Any]:
     """An ``kind = "optimise"`` scenario (path or dict) with ``--set`` overrides applied ->
     dict(scenario, spec, transcription, codesign, resim_tol, mesh_check, compare)."""
     from pathlib import Path
-    from .scenario import get_number, load_scenario, load_toml
+    from .scenario import get_number, load_scenario, load_toml, set_path
     if isinstance(source, Mapping):
         import copy
         doc, path = copy.deepcopy(dict(source)), None
     else:
         doc, path = load_toml(source), Path(source)
     where = str(path) if path else "scenario"
-    pov, tov = split_overrides(overrides)
-    doc.update(tov.pop("", {}))           # --set preset=default
-    for t, kv in tov.items():
-        tab = doc.setdefault(t, {})
-        if not isinstance(tab, dict):
-            raise InputError(f"{where}.{t}: expected a table")
-        tab.update(kv)
+    pov, edits = split_overrides(overrides)
+    for k, v in edits:
+        set_path(doc, k, v)
     sc = load_scenario(doc, pov, expect="optimise", tables=OCP_TABLES)
     sc.path = path
     spec = OCPSpec.from_table(sc.tables.get("ocp", {}), where)

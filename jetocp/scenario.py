@@ -24,7 +24,7 @@ from .errors import InputError
 from .params import Parameters, preset as _preset
 
 __all__ = ["Scenario", "load_scenario", "check_keys", "get_number", "scenario_dirs",
-           "bundled_scenarios", "find_scenario", "split_overrides", "KINDS"]
+           "bundled_scenarios", "find_scenario", "split_overrides", "set_path", "KINDS"]
 
 KINDS = ("simulate", "sweep", "size", "optimise", "batch")
 _TOP_KEYS = {"kind", "description", "preset", "params"}
@@ -210,3 +210,15 @@ def split_overrides(items: Iterable[str] | None, tables: Iterable[str],
         else:
             params.append(f"{k}={v}")
     return params, edits
+
+
+def set_path(doc: dict[str, Any], key: str, value: Any) -> None:
+    """``doc[a][b][c] = value`` for ``key = "a.b.c"``, creating missing tables; a step that is
+    not a table is an InputError naming it."""
+    parts = key.split(".")
+    node = doc
+    for i, part in enumerate(parts[:-1]):
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise InputError(f"--set {key}: '{'.'.join(parts[:i + 1])}' is not a table")
+    node[parts[-1]] = value

@@ -50,7 +50,7 @@ from .errors import InputError, SolverError
 from .metrics import stepinfo
 from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, models
 from .params import SECTIONS, Parameters, numeric_names
-from .scenario import Scenario, check_keys, closest, load_scenario, load_toml, split_overrides
+from .scenario import Scenario, check_keys, closest, load_scenario, load_toml, set_path, split_overrides
 
 __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "System", "build_system",
            "load_sim_scenario", "SIM_TABLES", "integrate", "Integrator"]
@@ -125,18 +125,6 @@ def _load_toml_cached(path: str | Path) -> dict[str, Any]:
     return copy.deepcopy(doc)
 
 
-def _set_path(doc: dict[str, Any], key: str, value: Any) -> None:
-    parts = key.split(".")
-    node = doc
-    for i, part in enumerate(parts[:-1]):
-        if part not in node:
-            node[part] = {}
-        if not isinstance(node[part], dict):
-            raise InputError(f"--set {key}: '{'.'.join(parts[:i + 1])}' is not a table")
-        node = node[part]
-    node[parts[-1]] = value
-
-
 def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
                       overrides: Iterable[str] | None = None) -> Scenario:
     """A simulate scenario from a path, a dict or a loaded :class:`Scenario`, with ``--set``."""
@@ -163,7 +151,7 @@ def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
         if k == "preset":              # --set preset=default: the same run on the other preset
             doc["preset"] = v
             continue
-        _set_path(doc, k, v)
+        set_path(doc, k, v)
     try:
         sc = load_scenario(doc, pov, expect="simulate", tables=SIM_TABLES)
     except InputError as exc:

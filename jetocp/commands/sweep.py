@@ -36,29 +36,20 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def split_overrides(overrides: list[str] | None) -> tuple[list[str], dict[str, Any]]:
+def split_overrides(overrides: list[str] | None) -> tuple[list[str], list[tuple[str, Any]]]:
     """``--set`` items for the tables (``grid.D1_n=200``, ``nlp.max_iter=50``,
-    ``constraints.jet_velocity.max=20``, ``constraints.hose_velocity.enabled=false``); the rest
-    are parameters (``jetpack.m_dry=90``)."""
+    ``constraints.jet_velocity.max=20``, ``constraints.hose_velocity.enabled=false``,
+    ``preset=default``); the rest are parameters (``jetpack.m_dry=90``)."""
     from ..scenario import split_overrides as split
     params, edits = split(overrides, ("grid", "nlp", "output", "constraints"))
-    tabs: dict[str, Any] = {}
-    for k, v in edits:
+    for k, _ in edits:
         parts = k.split(".")
-        if parts[0] in ("grid", "nlp", "output"):
-            if len(parts) != 2:
-                raise InputError(f"--set {k}: expected {parts[0]}.<key>")
-            tabs.setdefault(parts[0], {})[parts[1]] = v
-        elif k == "preset":
-            tabs.setdefault("", {})["preset"] = v
-        elif parts[0] == "constraints" and len(parts) == 2 and parts[1] == "defaults":
-            tabs.setdefault("constraints", {})["defaults"] = v
-        elif parts[0] == "constraints" and len(parts) == 3:
-            tabs.setdefault("constraints", {}).setdefault(parts[1], {})[parts[2]] = v
-        else:
+        if parts[0] in ("grid", "nlp", "output") and len(parts) != 2:
+            raise InputError(f"--set {k}: expected {parts[0]}.<key>")
+        if parts[0] == "constraints" and not (len(parts) == 3 or k == "constraints.defaults"):
             raise InputError(f"--set {k}: expected constraints.<name>.<key> (e.g. "
                              f"constraints.jet_velocity.max=20)")
-    return params, tabs
+    return params, edits
 
 
 #: A ``--set grid.<key>`` replaces the file's way of giving that axis: the keys it excludes.
@@ -66,22 +57,21 @@ _AXIS_CONFLICTS = {"": ("_min", "_max", "_step", "_n"), "_n": ("", "_step"),
                    "_step": ("", "_n"), "_min": ("",), "_max": ("",)}
 
 
-def _set_grid(tab: dict[str, Any], kv: dict[str, Any]) -> None:
-    """Apply ``--set grid.*`` items: ``grid.D1_n=400`` on a file that gives ``D1_step`` replaces
-    the step (and ``grid.D1=[...]`` replaces a min/max/step range), instead of failing with
-    "give either ... not both"."""
-    for k, v in kv.items():
+def _drop_axis_conflicts(tab: dict[str, Any], kv: dict[str, Any]) -> None:
+    """Before ``--set grid.*`` items are applied: ``grid.D1_n=400`` on a file that gives
+    ``D1_step`` replaces the step (and ``grid.D1=[...]`` a min/max/step range), instead of
+    failing with "give either ... not both"."""
+    for k in kv:
         for axis in ("D1", "D2"):
             if k.startswith(axis) and k[len(axis):] in _AXIS_CONFLICTS:
                 for suffix in _AXIS_CONFLICTS[k[len(axis):]]:
                     if axis + suffix not in kv:
                         tab.pop(axis + suffix, None)
-        tab[k] = v
 
 
 def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
     """Scenario -> dict(scenario, grid, constraints, nlp, output)."""
-    from ..scenario import load_scenario, load_toml
+    from ..scenario import load_scenario, load_toml, set_path
     from ..sizing import constraints_from_spec, grid_from_spec, nlp_from_spec
     doc = load_toml(path)
     kind = doc.get("kind", "simulate")
@@ -89,20 +79,12 @@ def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
         # say so before complaining about the other kind's tables
         raise InputError(f"{path}: kind = {kind!r} cannot be used by sweep/size, expected "
                          f"'sweep' or 'size'")
-    pov, tov = split_overrides(overrides)
-    doc.update(tov.pop("", {}))           # --set preset=default
-    for t, kv in tov.items():
-        tab = doc.setdefault(t, {})
-        if not isinstance(tab, dict):
-            raise InputError(f"{path}.{t}: expected a table")
-        if t == "grid":
-            _set_grid(tab, kv)
-            continue
-        for k, v in kv.items():
-            if isinstance(v, dict) and isinstance(tab.get(k), dict):
-                tab[k].update(v)
-            else:
-                tab[k] = v
+    pov, edits = split_overrides(overrides)
+    grid_kv = {k.split(".", 1)[1]: v for k, v in edits if k.startswith("grid.")}
+    if grid_kv and isinstance(doc.get("grid"), dict):
+        _drop_axis_conflicts(doc["grid"], grid_kv)
+    for k, v in edits:
+        set_path(doc, k, v)
     try:
         sc = load_scenario(doc, pov, expect=("sweep", "size"), tables=tables())
     except InputError as exc:
