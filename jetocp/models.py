@@ -19,7 +19,7 @@ import casadi as ca
 
 from .params import SECTIONS, Conventions, Parameters, numeric_names
 
-__all__ = ["ModelSet", "models", "FRICTION_CORRELATIONS", "SPEED_EPS"]
+__all__ = ["ModelSet", "models", "FRICTION_CORRELATIONS", "SPEED_EPS", "HYDRAULIC_SIGNALS"]
 
 # Smooth |v| = v.v / sqrt(v.v + eps^2): exactly 0 at hover with finite derivatives there, and
 # below |v| by eps^2/(2|v|) when moving (5e-17 m/s at 1 m/s: nothing, in double precision).
@@ -316,6 +316,21 @@ def _hydraulics(P: _PV, conv: Conventions) -> ca.Function:
                 p_abs=p_gauge + P.env.p_atm, Q=Q, P_hyd=P_hyd, P_motor=P_hyd / h.eta)
     return ca.Function("hydraulics", [mdot, z, v_i, P.p], list(outs.values()),
                        ["mdot", "z", "v_i", "p"], list(outs))
+
+
+#: The hydraulics Function's outputs under the unit-suffixed names every result uses (steady
+#: points, sweep columns, simulation signals), so the names exist once.
+HYDRAULIC_SIGNALS: dict[str, str] = {
+    "vj": "jet_velocity_m_s", "vh": "hose_velocity_m_s", "Re": "reynolds", "f": "darcy_f",
+    "h_loss": "head_loss_m", "h_pump": "pump_head_m", "p_gauge": "pump_pressure_gauge_Pa",
+    "p_abs": "pump_pressure_abs_Pa", "Q": "flow_rate_m3_s", "P_hyd": "pump_power_W",
+    "P_motor": "motor_power_W",
+}
+
+
+def hydraulic_signals(h: Any) -> dict[str, Any]:
+    """The outputs of a ``hydraulics`` call (dict), renamed by :data:`HYDRAULIC_SIGNALS`."""
+    return {name: h[k] for k, name in HYDRAULIC_SIGNALS.items()}
 
 
 @functools.lru_cache(maxsize=32)

@@ -48,7 +48,7 @@ from .codegen import compiled
 from .control import Blocks, pid, signal_block
 from .errors import InputError, SolverError
 from .metrics import stepinfo
-from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, models
+from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, hydraulic_signals, models
 from .params import SECTIONS, Parameters, numeric_names
 from .scenario import Scenario, check_keys, closest, load_scenario, load_toml, set_path, split_overrides
 
@@ -475,17 +475,10 @@ def build_system(sc: Scenario) -> System:
             v_i = kin["auv"]["speed"] if "auv" in kin else 0
             h = M.hydraulics(mdot=mdot, z=z, v_i=v_i, p=p)
             sig["thrust_jet_velocity_m_s"] = out["vj"]
-            sig["jet_velocity_m_s"] = h["vj"]
-            sig["hose_velocity_m_s"] = h["vh"]
-            sig["reynolds"] = h["Re"]
-            sig["darcy_f"] = h["f"]
-            sig["head_loss_m"] = h["h_loss"]
-            sig["pump_head_m"] = h["h_pump"]
-            sig["pump_pressure_gauge_Pa"] = h["p_gauge"]
-            sig["pump_pressure_abs_Pa"] = h["p_abs"]
-            sig["flow_rate_m3_s"] = h["Q"]
-            sig["pump_power_W"] = h["P_hyd"]
-            sig["pump_motor_power_W"] = h["P_motor"]
+            hs = hydraulic_signals(h)
+            # beside the AUV's motor, the pump's motor power keeps its owner in the name
+            hs["pump_motor_power_W"] = hs.pop("motor_power_W")
+            sig.update(hs)
             energies += [("pump_hydraulic_J", h["P_hyd"]), ("pump_motor_J", h["P_motor"])]
             zi, vi = snames.index("z"), snames.index("v_z")
             surfaces_spec.append((b, zi, vi, +1))

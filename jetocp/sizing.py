@@ -32,7 +32,7 @@ import numpy as np
 
 from .codegen import compiled as compile_to_c
 from .errors import InputError, SolverError
-from .models import models
+from .models import hydraulic_signals, models
 from .params import Conventions, Parameters, numeric_names
 from .scenario import check_keys, closest
 
@@ -424,15 +424,11 @@ def point_function(conv: Conventions) -> ca.Function:
     h = M.hydraulics(mdot=mdot, z=z, v_i=0, p=p)
     thrust_appB = mdot * h["vj"]                      # App. B: Ft = m_dot * vf
     q = dict(
-        mass_flow_kg_s=mdot, jet_velocity_m_s=h["vj"], thrust_jet_velocity_m_s=vjT,
-        hose_velocity_m_s=h["vh"], reynolds=h["Re"], darcy_f=h["f"], thrust_N=F_T,
+        mass_flow_kg_s=mdot, thrust_jet_velocity_m_s=vjT, thrust_N=F_T,
         thrust_appB_N=thrust_appB, total_mass_kg=m, weight_N=m * g, hose_water_mass_kg=water,
         weight_ratio=m / water, thrust_to_dry_weight=F_T / (m_dry * g),
-        thrust_appB_to_dry_weight=thrust_appB / (m_dry * g), head_loss_m=h["h_loss"],
-        pump_head_m=h["h_pump"], pump_pressure_gauge_Pa=h["p_gauge"],
-        pump_pressure_abs_Pa=h["p_abs"], flow_rate_m3_s=h["Q"], pump_power_W=h["P_hyd"],
-        motor_power_W=h["P_motor"])
-    assert list(q) == _QNAMES
+        thrust_appB_to_dry_weight=thrust_appB / (m_dry * g), **hydraulic_signals(h))
+    q = {k: q[k] for k in _QNAMES}            # the column order of QUANTITIES
     return ca.Function("sizing", [D1, D2, z, p0], [ca.vertcat(*q.values())],
                        ["D1", "D2", "z", "p"], ["q"])
 

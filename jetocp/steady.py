@@ -14,7 +14,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InputError, SolverError
-from .models import INPUT_NAMES, STATE_NAMES, models
+from .models import INPUT_NAMES, STATE_NAMES, hydraulic_signals, models
 from .params import Parameters
 
 __all__ = [
@@ -150,24 +150,21 @@ def auv_cruise(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.
 def _operating_point(params: Parameters, z: float, v: float, mdot: float, alpha: float
                      ) -> dict[str, Any]:
     M, p = models(params), params.vector()
-    _, A_T, m, k, rho = _prims(params, z)
+    m = _f(models(params).mass(z, params.vector()))
     g = params.env.g
     h = {k_: _f(v_) for k_, v_ in M.hydraulics(mdot=mdot, z=z, v_i=v, p=p).items()}
-    FT = _f(M.thrust(mdot, 0.0, p)[0]) if v == 0 else math.hypot(m * g, _f(M.drag(v, z, p)[0]))
-    A1 = _f(M.areas(p)[0])
-    water = params.jetpack.kappa * rho * A1 * z
+    # at rest the thrust is the model's; in level flight the thrust balances weight and drag
+    F0, vjT = (_f(x) for x in M.thrust(mdot, 0.0, p))
+    D = _f(M.drag(v, z, p)[0])
+    FT = F0 if v == 0 else math.hypot(m * g, D)
+    water = m - _f(M.mass(0.0, p))                      # the hose water of Eq 3.7
     return {
         "altitude_m": z, "speed_m_s": v, "alpha_rad": alpha, "alpha_deg": math.degrees(alpha),
-        "mass_flow_kg_s": mdot, "jet_velocity_m_s": h["vj"],
-        "thrust_jet_velocity_m_s": mdot / (rho * A_T), "hose_velocity_m_s": h["vh"],
-        "thrust_N": FT, "drag_N": _f(M.drag(v, z, p)[0]), "total_mass_kg": m,
-        "weight_N": m * g, "hose_water_mass_kg": water,
+        "mass_flow_kg_s": mdot, "thrust_jet_velocity_m_s": vjT, "thrust_N": FT, "drag_N": D,
+        "total_mass_kg": m, "weight_N": m * g, "hose_water_mass_kg": water,
         "weight_ratio": (m / water) if water > 0 else math.inf,
         "thrust_to_dry_weight": FT / (params.jetpack.m_dry * g),
-        "reynolds": h["Re"], "darcy_f": h["f"], "head_loss_m": h["h_loss"],
-        "pump_head_m": h["h_pump"], "pump_pressure_gauge_Pa": h["p_gauge"],
-        "pump_pressure_abs_Pa": h["p_abs"], "flow_rate_m3_s": h["Q"],
-        "pump_power_W": h["P_hyd"], "motor_power_W": h["P_motor"],
+        **hydraulic_signals(h),
     }
 
 
