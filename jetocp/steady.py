@@ -150,7 +150,7 @@ def auv_cruise(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.
 def _operating_point(params: Parameters, z: float, v: float, mdot: float, alpha: float
                      ) -> dict[str, Any]:
     M, p = models(params), params.vector()
-    m = _f(models(params).mass(z, params.vector()))
+    m = _f(M.mass(z, p))
     g = params.env.g
     h = {k_: _f(v_) for k_, v_ in M.hydraulics(mdot=mdot, z=z, v_i=v, p=p).items()}
     # at rest the thrust is the model's; in level flight the thrust balances weight and drag
