@@ -30,7 +30,7 @@ import numpy as np
 from . import sizing, steady
 from .errors import InputError, SolverError
 from .models import INPUT_NAMES, STATE_NAMES, UNITS, models
-from .params import Parameters, numeric_names
+from .params import Conventions, Parameters, numeric_names
 
 __all__ = [
     "Transcription", "OCPSpec", "CodesignSpec", "TrajectoryProblem", "OCPResult",
@@ -251,7 +251,7 @@ def _model_dim(model: str) -> int:
     return int(model[-2])
 
 
-@dataclass
+@dataclass(frozen=True)
 class _Model:
     """The augmented dynamics of one model: states = model states + model inputs, controls = the
     input rates. Built from the free-flight RHS (the water surface is the bound z >= z_min)."""
@@ -270,7 +270,14 @@ class _Model:
 
 
 def _augmented(params: Parameters, name: str, surface: bool = False) -> _Model:
-    M = models(params)
+    """The model with its inputs as states and their rates as controls (built once per set of
+    conventions: the numbers enter through p)."""
+    return _augmented_built(params.model, name, surface)
+
+
+@functools.lru_cache(maxsize=32)
+def _augmented_built(conv: Conventions, name: str, surface: bool) -> _Model:
+    M = models(conv)
     rhs = M.dynamics(name if surface else name + "_free")
     phys, inputs = STATE_NAMES[name], INPUT_NAMES[name]
     nphys, nin = len(phys), len(inputs)
@@ -281,11 +288,9 @@ def _augmented(params: Parameters, name: str, surface: bool = False) -> _Model:
     xdot = ca.vertcat(out["xdot"], u)
     iz = phys.index("z")
     iv = [i for i, s in enumerate(phys) if s.startswith("v_")]
-    speed = ca.sqrt(sum(x[i] ** 2 for i in iv))
     h = M.hydraulics(mdot=x[nphys], z=x[iz], v_i=0, p=p)
     hyd = ca.Function("hyd", [x, p], [h["vj"], h["vh"], h["Re"], h["p_abs"], h["P_hyd"]],
                       ["x", "p"], ["vj", "vh", "Re", "p_abs", "P_hyd"])
-    del speed
     return _Model(
         name=name + ("" if not surface else "_surface"),
         f=ca.Function("f", [x, u, p], [xdot], ["x", "u", "p"], ["xdot"]),
