@@ -19,7 +19,8 @@ from .params import Parameters
 
 __all__ = [
     "hover_mdot", "takeoff_mdot", "altitude_from_flow", "first_order_climb", "hover_point",
-    "cruise_point", "cruise_from_alpha", "auv_cruise", "equilibrium_hover", "equilibrium_cruise",
+    "cruise_point", "cruise_from_alpha", "cruise_from_inputs", "auv_cruise",
+    "equilibrium_hover", "equilibrium_cruise",
     "equilibrium_auv", "no_drag_acceleration", "linearise", "trim_hover", "trim_cruise",
     "StateSpace",
 ]
@@ -117,6 +118,25 @@ def cruise_from_alpha(params: Parameters, z: float, alpha: float) -> tuple[float
         return _positive_quadratic_root(1 / rA, -v, -W / math.cos(alpha)), v
     mdot = math.sqrt(rA * W / math.cos(alpha))
     return mdot, _positive_quadratic_root(k, mdot, -W * math.tan(alpha))
+
+
+def cruise_from_inputs(params: Parameters, mdot: float, alpha: float) -> tuple[float, float]:
+    """(v [m/s], z [m]) of level flight held by a fixed flow ṁ and thrust angle α, e.g. with both
+    actuators saturated (Run 5): ṁ (vj − v) sin α = k v² gives v, ṁ (vj − v) cos α = m(z) g
+    gives z through Eq 3.7. For the dissertation's 'speed' ram drag and a drag area that does not
+    depend on z ('human' or 'hose_average_frozen')."""
+    if params.model.ram_drag != "speed" or params.model.drag == "hose_average":
+        raise InputError("cruise_from_inputs needs model.ram_drag = 'speed' and a drag area "
+                         "independent of altitude (model.drag 'human' or 'hose_average_frozen')")
+    _, A_T, m0, k, rho = _prims(params, 0.0)
+    if k <= 0:
+        raise InputError("no steady cruise without drag (env.rho_air or the drag areas are 0)")
+    vj = mdot / (rho * A_T)
+    s, c = math.sin(alpha), math.cos(alpha)
+    v = _positive_quadratic_root(k, mdot * s, -mdot * vj * s)
+    m = mdot * (vj - v) * c / params.env.g
+    dm_dz = _f(models(params).mass(1.0, params.vector())) - m0       # κ ρ A1, Eq 3.7
+    return v, (m - m0) / dm_dz
 
 
 def auv_cruise(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.0

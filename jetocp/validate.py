@@ -149,22 +149,10 @@ def _auv(v_xy: float, v_y: float | None, what: str, psi_deg: float | None = None
 
 
 def _saturated_cruise(mdot: float, alpha_deg: float, what: str) -> Callable[[Parameters], float]:
-    """Run 5's steady state with both actuators saturated (thesis conventions: 'speed' ram drag,
-    frozen hose drag): ṁ (vj − v) sin α = k v² gives v; ṁ (vj − v) cos α = m(z) g gives z."""
+    """Run 5's steady state with both actuators saturated (steady.cruise_from_inputs)."""
     def f(p: Parameters) -> float:
-        from .models import models
-        M, pv = models(p), p.vector()
-        _, A_T, _ = (float(a) for a in M.areas(pv))
-        k = 0.5 * p.env.rho_air * float(M.drag(1.0, 0.0, pv)[1])
-        vj = mdot / (p.env.rho * A_T)
-        s, c = math.sin(math.radians(alpha_deg)), math.cos(math.radians(alpha_deg))
-        v = (-mdot * s + math.sqrt((mdot * s) ** 2 + 4 * k * mdot * vj * s)) / (2 * k)
-        if what == "v":
-            return v
-        F = mdot * (vj - v)
-        m = F * c / p.env.g
-        A1 = float(M.areas(pv)[0])
-        return (m - p.jetpack.m_dry) / (p.jetpack.kappa * p.env.rho * A1)
+        v, z = steady.cruise_from_inputs(p, mdot, math.radians(alpha_deg))
+        return v if what == "v" else z
     return f
 
 

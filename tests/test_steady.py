@@ -145,3 +145,16 @@ def test_consistent_default_differs_as_documented():
     # twice the thrust area: sqrt(2) more flow for the same weight, and the jet slower
     assert d["mass_flow_kg_s"] / t["mass_flow_kg_s"] == pytest.approx(math.sqrt(2), rel=1e-12)
     assert d["thrust_N"] == pytest.approx(t["thrust_N"], rel=1e-12)
+
+
+@settings(max_examples=30, deadline=None)
+@given(mdot=st.floats(60, 116), alpha=st.floats(0.05, 0.78),
+       drag=st.sampled_from(["human", "hose_average_frozen"]))
+def test_cruise_from_inputs_is_an_equilibrium(mdot, alpha, drag):
+    """Run 5's saturated steady state: the closed form zeroes the RHS accelerations."""
+    P = thesis().override({"model.drag": drag})
+    v, z = S.cruise_from_inputs(P, mdot, alpha)
+    if z <= 0:
+        return  # the flow cannot hold level flight above the water at this angle
+    xdot = np.array(models(P).jetpack_2d_free(x=[0, z, v, 0], u=[mdot, alpha], p=P.vector())["xdot"]).ravel()
+    assert np.abs(xdot[2:]).max() < 1e-9
