@@ -1,4 +1,6 @@
+import importlib
 import os
+from pathlib import Path
 
 import matplotlib
 
@@ -6,10 +8,22 @@ matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")
 
 
+def robustness_cases() -> dict[str, list]:
+    """Every catalogue module's CASES, by module name (tests/robustness/test_*.py)."""
+    found = {}
+    for p in sorted((Path(__file__).parent / "robustness").glob("test_*.py")):
+        mod = importlib.import_module(f"tests.robustness.{p.stem}")
+        if hasattr(mod, "CASES"):
+            found[p.stem[len("test_"):]] = mod.CASES
+    return found
+
+
 def pytest_terminal_summary(terminalreporter):
     try:
-        from tests.test_robustness import CASES
-    except Exception:  # the catalogue module failed to import: its own tests report why
+        found = robustness_cases()
+    except Exception:  # a catalogue module failed to import: its own tests report why
         return
-    terminalreporter.write_line(f"robustness catalogue: {len(CASES)} bad-input cases, each "
-                                f"checked for exit code, message and no traceback")
+    n = sum(len(c) for c in found.values())
+    parts = ", ".join(f"{k.replace('_', ' ')} {len(c)}" for k, c in found.items())
+    terminalreporter.write_line(f"robustness catalogue: {n} cases ({parts}), each checked for "
+                                f"exit code, message, no traceback and no user file changed")

@@ -1,31 +1,20 @@
-"""A table-driven catalogue of bad inputs across all commands.
+"""Robustness catalogue: parameters and scenario files, the inputs a user types or edits.
 
-Each case: the command line (``{d}`` is a temporary folder holding the case's files), the files,
-the exit code, and words the one-line message must contain. Every case also asserts that no
-traceback reaches the user. The count is printed at the end of the test run (conftest.py).
+The harness (tests/robustness/catalogue.py) asserts for every case the exit code, the words of the
+one-line message, no traceback, and that no file outside the results folder changed.
 """
 from __future__ import annotations
 
 import subprocess
 import sys
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from jetocp.cli import main
 from jetocp.errors import InputError
 from jetocp.scenario import load_scenario
 
-
-@dataclass
-class Case:
-    id: str
-    argv: list[str]
-    words: list[str]
-    code: int = 2
-    files: dict[str, str] = field(default_factory=dict)
+from .catalogue import SC, Case, run_case
 
 
 GOOD_SIM = 'kind = "simulate"\npreset = "thesis"\n'
@@ -68,7 +57,7 @@ CASES: list[Case] = [
     Case("missing file", ["show", "{d}/nope.toml"], ["nope.toml", "not found"]),
     Case("malformed TOML", ["show", "{d}/s.toml"], ["s.toml", "malformed TOML", "line 2"],
          files={"s.toml": 'kind = "simulate"\npreset = = "thesis"\n'}),
-    Case("binary file", ["show", "{d}/s.toml"], ["s.toml", "UTF-8"], files={"s.toml": "\udcff"}),
+    Case("binary file", ["show", "{d}/s.toml"], ["s.toml", "UTF-8"], files={"s.toml": b"\xff\xfe\x00binary"}),
     Case("unknown top key", ["show", "{d}/s.toml"], ["presett", "did you mean 'preset'"],
          files={"s.toml": 'kind = "simulate"\npresett = "thesis"\n'}),
     Case("unknown kind", ["show", "{d}/s.toml"], ["kind", "simulat", "simulate"],
@@ -96,7 +85,6 @@ CASES: list[Case] = [
     Case("unknown bundled name", ["show", "no_such_scenario"], ["no_such_scenario", "jetocp list"]),
 ]
 
-SC = "scenarios/"          # bundled scenarios, relative to the repository root (see _materialise)
 NO_T_END = 'kind = "simulate"\npreset = "thesis"\n[simulation]\ndt = 0.1\n[jetpack]\nmodel = "1d"\n' \
            '[jetpack.inputs.mdot]\ntype = "constant"\nvalue = 56.1\n'
 
@@ -147,39 +135,9 @@ CASES += [
 ]
 
 
-def _materialise(case: Case, tmp_path) -> list[str]:
-    for name, text in case.files.items():
-        p = tmp_path / name
-        if "\udcff" in text:
-            p.write_bytes(b"\xff\xfe\x00binary")
-        else:
-            p.write_text(text, encoding="utf-8")
-    root = Path(__file__).resolve().parent.parent
-    return [a.replace("{d}", str(tmp_path)).replace(SC, str(root / "scenarios") + "/", 1)
-            if a.startswith(SC) else a.replace("{d}", str(tmp_path)) for a in case.argv]
-
-
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
-def test_bad_input(case, tmp_path, capsys):
-    argv = _materialise(case, tmp_path)
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse's own errors
-        rc = exc.code
-    out, err = capsys.readouterr()
-    assert rc == case.code, (rc, out, err)
-    assert "Traceback" not in err + out
-    if case.code == 3:  # a failed solve writes nothing
-        assert not (tmp_path / "o").exists()
-    msg = err.strip().splitlines()[-1] if case.code == 2 else (out + err).strip()
-    if case.code == 2:
-        assert err.strip().count("\n") <= 1, err  # argparse: usage + one line; ours: one line
-    for w in case.words:
-        assert w in msg, (w, msg)
-
-
-def test_catalogue_size():
-    assert len(CASES) >= 40
+def test_case(case, tmp_path, capsys, monkeypatch):
+    run_case(case, tmp_path, capsys, monkeypatch)
 
 
 def test_console_script_exit_codes(tmp_path):
