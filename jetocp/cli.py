@@ -47,10 +47,23 @@ def add_set_option(p: argparse.ArgumentParser) -> None:
 def add_scenario_args(p: argparse.ArgumentParser, kinds: str,
                       figures: str = "skip the PNG figures", example: str = "") -> None:
     """The arguments every scenario command shares: SCENARIO, --out, --no-figures, --set."""
-    p.add_argument("scenario", help=f"scenario TOML file (kind = {kinds}){example}")
+    p.add_argument("scenario", help=f"scenario TOML file (kind = {kinds}) or the name of a "
+                                    f"bundled one (see `jetocp list`){example}")
     p.add_argument("--out", default=None, help="output directory (default results/<scenario>)")
     p.add_argument("--no-figures", action="store_true", help=figures)
     add_set_option(p)
+
+
+def _resolve_scenario_argument(args: argparse.Namespace) -> None:
+    """Every command's SCENARIO (run, sweep, size, optimise, batch, show) is a path or a bundled
+    name: resolved once here, so each command reads a file. A path the user typed is kept as
+    typed (messages quote it)."""
+    from pathlib import Path
+
+    from .scenario import find_scenario
+    found = find_scenario(args.scenario)
+    if found != Path(args.scenario):
+        args.scenario = str(found)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -60,6 +73,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
+        if getattr(args, "scenario", None) is not None:
+            _resolve_scenario_argument(args)
         return int(args.func(args) or 0)
     except InputError as exc:
         print(f"jetocp: error: {exc}", file=sys.stderr)

@@ -1578,7 +1578,7 @@ def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> di
     """An ``kind = "optimise"`` scenario (path or dict) with ``--set`` overrides applied ->
     dict(scenario, spec, transcription, codesign, resim_tol, mesh_check, compare)."""
     from pathlib import Path
-    from .scenario import get_number, load_scenario, load_toml, set_path
+    from .scenario import get_number, load_scenario, load_toml, resolve_reference, set_path
     if isinstance(source, Mapping):
         import copy
         doc, path = copy.deepcopy(dict(source)), None
@@ -1605,7 +1605,8 @@ def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> di
     if "simulation" in cmp_:
         if not isinstance(cmp_["simulation"], str):
             raise InputError(f"{where} [compare] simulation: expected a scenario file name")
-        cmp_["path"] = _resolve_scenario(cmp_["simulation"], path)
+        cmp_["path"] = resolve_reference(cmp_["simulation"], path,
+                                         f"{where} [compare] simulation")
     cmp_["settling_band"] = get_number(cmp_, "settling_band", f"{where} [compare]", 0.02,
                                        lo=0, hi=1, lo_open=True)
     if spec.guess == "simulation" and "path" not in cmp_:
@@ -1613,18 +1614,6 @@ def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> di
                          f"'<scenario>.toml'")
     return dict(scenario=sc, spec=spec, transcription=tr, codesign=cd, resim_tol=resim_tol,
                 mesh_check=mesh_check, compare=cmp_, param_overrides=pov)
-
-
-def _resolve_scenario(name: str, base: Any) -> Any:
-    from pathlib import Path
-    from .scenario import scenario_dirs
-    cands = ([base.parent / name] if base is not None else []) + [Path(name)] + \
-        [d / name for d in scenario_dirs()]
-    for cand in cands:
-        if cand.is_file():
-            return cand
-    raise InputError(f"[compare] simulation = '{name}': scenario not found (looked next to "
-                     f"the scenario and in scenarios/)")
 
 
 def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult:

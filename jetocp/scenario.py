@@ -14,6 +14,7 @@ Unknown keys anywhere are errors naming the key, its table and the closest valid
 from __future__ import annotations
 
 import difflib
+import importlib.resources
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -23,8 +24,9 @@ from typing import Any, Iterable, Mapping
 from .errors import InputError
 from .params import Parameters, preset as _preset
 
-__all__ = ["Scenario", "load_scenario", "check_keys", "get_number", "scenario_dirs",
-           "bundled_scenarios", "find_scenario", "split_overrides", "set_path", "KINDS"]
+__all__ = ["Scenario", "load_scenario", "check_keys", "get_number", "bundled_dir",
+           "bundled_scenarios", "bundled_scenario", "find_scenario", "resolve_reference",
+           "split_overrides", "set_path", "KINDS"]
 
 KINDS = ("simulate", "sweep", "size", "optimise", "batch")
 _TOP_KEYS = {"kind", "description", "preset", "params"}
@@ -151,35 +153,89 @@ def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[st
                     raw=doc)
 
 
-def scenario_dirs() -> list[Path]:
-    """Where bundled scenarios live: the repository's scenarios/ and ./scenarios."""
-    here = Path(__file__).resolve().parent.parent / "scenarios"
-    dirs = [here]
-    cwd = Path.cwd() / "scenarios"
-    if cwd.resolve() != here.resolve():
-        dirs.append(cwd)
-    return [d for d in dirs if d.is_dir()]
+#: the package whose data files are the bundled scenarios (pyproject.toml maps it onto the
+#: repository's scenarios/ folder)
+BUNDLED_PACKAGE = "jetocp.scenarios"
+
+
+def bundled_dir() -> Path:
+    """The folder of the bundled scenarios, found through importlib.resources: inside the
+    installed package for a wheel, the repository's scenarios/ for a clone or an editable
+    install. The working directory plays no part: a ./scenarios folder is reached by its path
+    (``scenarios/NAME.toml``), never by a bare name. A source tree imported without any install
+    (no ``jetocp.scenarios`` package) falls back to the scenarios/ folder beside ``jetocp/``."""
+    try:
+        root = importlib.resources.files(BUNDLED_PACKAGE)
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent / "scenarios"
+    if not isinstance(root, Path):   # e.g. a zipped install: the commands need real files
+        raise InputError(f"the bundled scenarios ({root}) are not in a folder; install jetocp "
+                         f"from its wheel or source (pip install jetocp)")
+    return root
 
 
 def bundled_scenarios() -> list[Path]:
-    """The bundled scenario files, sorted by name (first folder of :func:`scenario_dirs` wins)."""
-    seen: dict[str, Path] = {}
-    for d in scenario_dirs():
-        for p in sorted(d.glob("*.toml")):
-            seen.setdefault(p.name, p)
-    return sorted(seen.values(), key=lambda p: p.name)
+    """The bundled scenario files, sorted by name."""
+    return sorted(bundled_dir().glob("*.toml"), key=lambda p: p.name)
+
+
+def bundled_scenario(name: str) -> Path | None:
+    """The bundled scenario called ``name`` (with or without .toml), or None; a name with a
+    folder in it ('scenarios/x.toml') is a path, not a bundled name."""
+    if not name or "/" in name or "\\" in name:
+        return None
+    stem = name[:-len(".toml")] if name.endswith(".toml") else name
+    if not stem or "." in stem:
+        return None
+    p = bundled_dir() / f"{stem}.toml"
+    return p if p.is_file() else None
+
+
+def _not_found(name: str, looked: str) -> str:
+    """'not found (...)' for ``name``, saying where it ``looked`` and naming the bundled
+    scenarios close to it."""
+    base = Path(name).name
+    stem = base[:-len(".toml")] if base.endswith(".toml") else base
+    names = [p.stem for p in bundled_scenarios()]
+    if stem in names:   # typed as a path ('scenarios/x.toml') where there is no such file
+        return f"not found ({looked}; the bundled scenario of that name is run as '{stem}')"
+    near = difflib.get_close_matches(stem, names, n=3, cutoff=0.6)
+    if near:
+        return (f"not found ({looked}, nor a bundled scenario); did you mean "
+                f"{' or '.join(repr(n) for n in near)}?")
+    return f"not found ({looked}, nor a bundled scenario: see `jetocp list`)"
 
 
 def find_scenario(name: str | Path) -> Path:
-    """A scenario file: an existing path, or the name of a bundled one (with or without .toml)."""
-    p = Path(name)
-    if p.is_file():
+    """What a command's SCENARIO argument names: an existing file (your own file always wins;
+    also a pipe or '-'), else the bundled scenario of that name (with or without .toml; even
+    if a folder of that name, e.g. an earlier --out, is in the working directory). A directory
+    or a name that is neither is an InputError naming close bundled names."""
+    text = str(name)
+    p = Path(text)
+    if text == "-" or (p.exists() and not p.is_dir()):
         return p
-    if len(p.parts) == 1 and p.suffix in ("", ".toml"):
-        for q in bundled_scenarios():
-            if q.stem == p.stem:
-                return q
-    raise InputError(f"scenario '{name}': not found (see `jetocp list`)")
+    found = bundled_scenario(text)
+    if found is not None:
+        return found
+    if p.is_dir():
+        raise InputError(f"scenario '{text}': is a directory, expected a scenario TOML file "
+                         f"or the name of a bundled scenario")
+    raise InputError(f"scenario '{text}': {_not_found(text, 'no such file')}")
+
+
+def resolve_reference(name: str, referrer: Path | None, where: str) -> Path:
+    """A scenario named inside another (optimise's ``[compare] simulation``, a batch file's
+    ``scenario``): relative to the referring file's folder first (an absolute path as it is),
+    then a bundled name; so a copy of a bundled scenario in any folder still finds its partner.
+    ``where`` names the referring file and key in the message."""
+    near = (referrer.parent if referrer is not None else Path(".")) / name
+    if near.is_file():
+        return near
+    found = bundled_scenario(name)
+    if found is not None:
+        return found
+    raise InputError(f"{where} = '{name}': {_not_found(name, f'no file {str(near)!r}')}")
 
 
 def split_overrides(items: Iterable[str] | None, tables: Iterable[str],

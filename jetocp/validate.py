@@ -19,9 +19,10 @@ from typing import Callable
 import numpy as np
 
 from . import steady
+from .errors import JetocpError
 from .metrics import stepinfo
 from .params import Parameters
-from .scenario import scenario_dirs
+from .scenario import bundled_dir, bundled_scenario
 from .simulate import SimResult, simulate
 
 __all__ = ["Check", "CHECKS", "Row", "run_validation", "format_table", "STEADY_OVERRIDES"]
@@ -448,11 +449,12 @@ STEADY_OVERRIDES = ["simulation.t_end=600", "simulation.dt=0.5", "simulation.rto
 
 
 def _scenario_path(name: str) -> Path:
-    for d in scenario_dirs():
-        p = d / f"{name}.toml"
-        if p.is_file():
-            return p
-    raise FileNotFoundError(f"scenario {name}.toml not found in {scenario_dirs()}")
+    """The bundled scenario (never one in the working directory: validate checks the install)."""
+    p = bundled_scenario(name)
+    if p is None:
+        raise JetocpError(f"validate: the bundled scenario '{name}' is missing from "
+                         f"{bundled_dir()} (a broken install?)")
+    return p
 
 
 def run_validation(only: list[str] | None = None,

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..cli import add_set_option
 from ..errors import InputError
-from ..scenario import check_keys, load_toml
+from ..scenario import check_keys, load_toml, resolve_reference
 
 BATCH_KEYS = ["kind", "description", "scenario", "samples", "seed", "set", "vary"]
 
@@ -113,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         base = doc.get("scenario")
         if not isinstance(base, str):
             raise InputError(f"{where}: missing required key 'scenario' (the simulate scenario)")
-        base_path = (path.parent / base) if not Path(base).is_absolute() else Path(base)
+        base_path = resolve_reference(base, path, f"{where}: scenario")
         n = args.samples if args.samples is not None else doc.get("samples", 100)
         seed = args.seed if args.seed is not None else doc.get("seed", 0)
         extra = doc.get("set", [])

@@ -4,20 +4,23 @@ from __future__ import annotations
 import argparse
 
 from ..errors import InputError
-from ..scenario import bundled_scenarios, load_toml
+from ..scenario import bundled_dir, bundled_scenarios, load_toml
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("list", help="list the bundled scenarios",
-                       description="List the bundled scenarios (scenarios/*.toml): name, kind, "
-                                   "preset and one line of description.")
+                       description="List the scenarios installed with jetocp (the package "
+                                   "data jetocp.scenarios; in a clone, scenarios/*.toml): name, "
+                                   "kind, preset and one line of description, and the folder "
+                                   "they are in. Every command takes such a NAME in place of "
+                                   "a path.")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     paths = bundled_scenarios()
     if not paths:
-        raise InputError("no bundled scenarios found (expected a scenarios/ folder)")
+        raise InputError(f"no bundled scenarios in {bundled_dir()} (a broken install?)")
     rows = []
     for path in paths:
         try:
@@ -30,6 +33,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"{'scenario':<{w}}  {'kind':<8}  {'preset':<7}  description")
     for name, kind, pre, desc in rows:
         print(f"{name:<{w}}  {kind:<8}  {pre:<7}  {desc}")
-    print(f"\n{len(rows)} scenarios in {', '.join(str(d) for d in {p.parent for p in paths})}; "
-          f"run one with `jetocp run|batch|sweep|size|optimise scenarios/<name>.toml`; `jetocp show <name>` prints it resolved")
+    print(f"\n{len(rows)} bundled scenarios in {bundled_dir()}")
+    print("run one by its name, e.g. `jetocp run model1_open_loop_1d` (run|sweep|size|optimise|"
+          "batch; a path to your own file works too); `jetocp show NAME` prints it resolved")
     return 0

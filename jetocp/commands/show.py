@@ -12,7 +12,7 @@ from ..cli import add_set_option
 from ..errors import InputError
 from ..output import to_jsonable
 from ..params import SECTIONS, field_specs, preset
-from ..scenario import find_scenario, load_toml
+from ..scenario import find_scenario, load_toml, resolve_reference
 
 # scenario kind -> the command module that runs it (and may resolve its tables' defaults)
 KIND_MODULE = {"batch": "batch", "sweep": "sweep", "size": "sweep"}
@@ -61,7 +61,8 @@ def _resolve_batch(path: Path, overrides: list[str]) -> tuple[Any, dict[str, Any
     items = doc.get("set", [])
     if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
         raise InputError(f"{path}.set: expected a list of 'key=value' strings")
-    params, tables = _resolve_simulate(path.parent / base, [*items, *overrides])
+    params, tables = _resolve_simulate(resolve_reference(base, path, f"{path}: scenario"),
+                                       [*items, *overrides])
     tables = {"batch": {k: v for k, v in doc.items() if k not in ("kind", "description")},
               **tables}
     return params, tables

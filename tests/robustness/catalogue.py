@@ -38,7 +38,10 @@ class Case:
 def snapshot(root: Path) -> dict[str, tuple[int, str]]:
     """Every file below ``root``: relative path -> (size, sha1)."""
     snap = {}
-    for dirpath, _dirs, files in os.walk(root):
+    for dirpath, dirs, files in os.walk(root):
+        # Python's bytecode cache is not a user file (importing jetocp.scenarios, the bundled
+        # scenarios' package, may write scenarios/__pycache__ during a case)
+        dirs[:] = [x for x in dirs if x != "__pycache__"]
         for f in files:
             p = Path(dirpath) / f
             try:
