@@ -1588,7 +1588,7 @@ def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> di
     pov, edits = split_overrides(overrides)
     for k, v in edits:
         set_path(doc, k, v)
-    sc = load_scenario(doc, pov, expect="optimise", tables=OCP_TABLES)
+    sc = load_scenario(doc, pov, expect="optimise", tables=OCP_TABLES, origin=path)
     sc.path = path
     spec = OCPSpec.from_table(sc.tables.get("ocp", {}), where)
     tr = Transcription.from_table(sc.tables.get("transcription", {}), where)

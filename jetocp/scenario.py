@@ -107,17 +107,19 @@ def load_toml(path: str | Path) -> dict[str, Any]:
 
 def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[str] | None = None,
                   *, expect: str | Iterable[str] | None = None,
-                  tables: Mapping[str, Iterable[str]] | None = None) -> Scenario:
+                  tables: Mapping[str, Iterable[str]] | None = None,
+                  origin: str | Path | None = None) -> Scenario:
     """Load a scenario from a path or a dict and apply ``--set`` overrides.
 
     ``expect``: the kind(s) the caller runs. ``tables``: the kind-specific tables the caller
     accepts (name -> allowed keys, or None to let the caller check the keys itself).
+    ``origin``: the file a dict was read from, named in the messages.
     """
     if isinstance(source, Mapping):
         doc, path = dict(source), None
     else:
         doc, path = load_toml(source), Path(source)
-    where = str(path) if path else "scenario"
+    where = str(path or origin or "scenario")
     # the kind first: a scenario of another kind has other tables, and saying so is clearer
     kind = doc.get("kind", "simulate")
     if kind not in KINDS:
@@ -170,7 +172,7 @@ def bundled_dir() -> Path:
         return Path(__file__).resolve().parent.parent / "scenarios"
     if not isinstance(root, Path):   # e.g. a zipped install: the commands need real files
         raise InputError(f"the bundled scenarios ({root}) are not in a folder; install jetocp "
-                         f"from its wheel or source (pip install jetocp)")
+                         f"unpacked (pip install from its wheel or source tree)")
     return root
 
 
@@ -212,6 +214,9 @@ def find_scenario(name: str | Path) -> Path:
     if a folder of that name, e.g. an earlier --out, is in the working directory). A directory
     or a name that is neither is an InputError naming close bundled names."""
     text = str(name)
+    if not text.strip():
+        raise InputError("scenario '': empty; give a scenario file or the name of a bundled "
+                         "scenario (see `jetocp list`)")
     p = Path(text)
     if text == "-" or (p.exists() and not p.is_dir()):
         return p
@@ -235,6 +240,9 @@ def resolve_reference(name: str, referrer: Path | None, where: str) -> Path:
     found = bundled_scenario(name)
     if found is not None:
         return found
+    if near.is_dir():
+        raise InputError(f"{where} = '{name}': '{near}' is a directory, expected a scenario "
+                         f"TOML file or the name of a bundled scenario")
     raise InputError(f"{where} = '{name}': {_not_found(name, f'no file {str(near)!r}')}")
 
 
