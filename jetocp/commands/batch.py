@@ -27,7 +27,8 @@ BATCH_KEYS = ["kind", "description", "scenario", "samples", "seed", "set", "vary
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("batch", help="one scenario over many parameter sets (Monte Carlo)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scenario", help="batch file (kind = 'batch') or simulate scenario")
+    p.add_argument("scenario", help="batch file (kind = 'batch') or simulate scenario: a path "
+                                    "or the name of a bundled one (see `jetocp list`)")
     p.add_argument("--samples", type=int, default=None, help="number of samples (Monte Carlo)")
     p.add_argument("--seed", type=int, default=None, help="random seed")
     p.add_argument("--vary", action="append", default=[], metavar="KEY=LOW:HIGH",

@@ -15,7 +15,7 @@ from ..cli import add_scenario_args
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="simulate a scenario (closed-loop PID, open loop, combined)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_scenario_args(p, "'simulate'", example=", e.g. scenarios/model1_open_loop_1d.toml")
+    add_scenario_args(p, "'simulate'", example=", e.g. model1_open_loop_1d or a path")
     p.set_defaults(func=run)
 
 
