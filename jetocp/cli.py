@@ -1,4 +1,5 @@
-"""The `jetocp` command line. Exit codes: 0 ok, 2 bad input, 3 solver/integrator failure.
+"""The `jetocp` command line. Exit codes (docs/cli.md, from jetocp/docgen.py): 0 ok, 1 validate
+found an unexplained difference, 2 bad input, 3 solver/integrator failure, 130/143 SIGINT/SIGTERM.
 
 Each sub-command lives in ``jetocp/commands/<name>.py`` and defines ``add_parser(subparsers)``
 (which sets ``func`` via ``set_defaults``), so commands are added without touching this file's
@@ -23,7 +24,9 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="jetocp", description="Model, simulate, control and optimise an "
-                     "AUV-fed water jetpack. Exit codes: 0 ok, 2 bad input, 3 solver failure.")
+                     "AUV-fed water jetpack. Exit codes: 0 ok, 1 validate found an unexplained "
+                     "difference, 2 bad input, 3 solver failure, 130/143 interrupted by "
+                     "SIGINT/SIGTERM (docs/cli.md).")
     from . import __version__
     parser.add_argument("--version", action="version", version=f"jetocp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -56,9 +59,13 @@ def add_scenario_args(p: argparse.ArgumentParser, kinds: str,
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
+    if not getattr(args, "func", None):   # bare `jetocp`: a usage error, like a missing argument
+        parser.print_usage(sys.stderr)
+        print("jetocp: error: give a COMMAND (`jetocp -h` lists them)", file=sys.stderr)
+        return 2
+    if getattr(args, "scenario", None) == "-":  # standard input: messages name it <stdin>
+        from .scenario import STDIN
+        args.scenario = STDIN
     try:
         return int(args.func(args) or 0)
     except InputError as exc:

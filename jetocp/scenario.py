@@ -15,16 +15,20 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
+import re
+import sys
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
-from .errors import InputError
+from .errors import InputError, ParameterError
 from .params import Parameters, preset as _preset
 
-__all__ = ["Scenario", "load_scenario", "check_keys", "get_number", "scenario_dirs",
-           "bundled_scenarios", "find_scenario", "split_overrides", "set_path", "KINDS"]
+__all__ = ["Scenario", "load_scenario", "load_toml", "read_scenario_text", "check_keys",
+           "get_number", "scenario_dirs", "bundled_scenarios", "find_scenario", "split_overrides",
+           "set_path", "KINDS", "STDIN", "is_stdin", "existing_input", "scenario_folder"]
 
 KINDS = ("simulate", "sweep", "size", "optimise", "batch")
 _TOP_KEYS = {"kind", "description", "preset", "params"}
@@ -43,7 +47,9 @@ class Scenario:
 
     @property
     def name(self) -> str:
-        return self.path.stem if self.path else "scenario"
+        if self.path is None:
+            return "scenario"
+        return "stdin" if is_stdin(self.path) else self.path.stem
 
 
 def closest(key: str, valid: Iterable[str]) -> str:
@@ -90,17 +96,126 @@ def get_number(table: Mapping[str, Any], key: str, where: str, default: float | 
     return int(v) if integer else float(v)
 
 
-def load_toml(path: str | Path) -> dict[str, Any]:
-    """Parse a TOML file; a missing file or a syntax error is an InputError naming the line."""
-    p = Path(path)
-    if not p.is_file():
-        raise InputError(f"scenario file '{path}': not found")
+#: The name standing for standard input: ``jetocp run -`` reads the scenario from there, and
+#: messages name it ``<stdin>`` (the CLI passes this name on for ``-``).
+STDIN = "<stdin>"
+#: A scenario is a few kB of TOML; a larger file is a mistake (a CSV, a log, /dev/zero), and
+#: tomllib would hold all of it in memory first.
+MAX_SCENARIO_BYTES = 16 << 20
+#: Standard input and pipes can be read only once, but loaders (show, the PID comparison) read
+#: a scenario again: their text, by (name, device, inode, mtime) of the stream.
+_STREAMS: dict[tuple[Any, ...], bytes] = {}
+
+
+def is_stdin(path: str | Path) -> bool:
+    """``-`` or :data:`STDIN`: the scenario is read from standard input."""
+    return str(path) in ("-", STDIN)
+
+
+def scenario_folder(path: str | Path | None) -> Path:
+    """Where names in a scenario (``[compare] simulation``, a batch file's ``scenario``) are
+    looked up: the scenario's folder, or the working directory for standard input and pipes
+    (``<(cat s.toml)`` is /dev/fd/N, which has no folder of its own)."""
+    if path is None or is_stdin(path) or not Path(path).is_file():
+        return Path(".")
+    return Path(path).parent
+
+
+def existing_input(name: str | Path) -> Path | None:
+    """The scenario the user named when it is there to be read — standard input, or a path that
+    exists (a file, a pipe, or a folder or unreadable file that :func:`load_toml` then refuses
+    saying so) — else None (a bundled name, or a mistake :func:`find_scenario` reports)."""
+    if is_stdin(name):
+        return Path(STDIN)
+    p = Path(name)
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise InputError(f"scenario file '{path}': not UTF-8 text") from None
+        p.stat()
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except OSError:               # there, but not to be looked at (permissions): load_toml says so
+        return p
+    return p
+
+
+def _stream_key(path: str | Path) -> tuple[Any, ...] | None:
+    try:
+        fd = sys.stdin.fileno() if is_stdin(path) else None
+        st = os.fstat(fd) if fd is not None else os.stat(path)
+    except (OSError, ValueError, AttributeError):   # a replaced sys.stdin without a descriptor
+        return None
+    return (str(path), st.st_dev, st.st_ino, st.st_mtime_ns)
+
+
+def _read_bytes(path: str | Path, where: str) -> bytes:
+    """The bytes of a file, a pipe or standard input, at most MAX_SCENARIO_BYTES of them."""
+    if is_stdin(path):
+        if sys.stdin is None or sys.stdin.closed:
+            raise InputError(f"{where}: standard input is closed; pipe a scenario in "
+                             f"(jetocp run - < s.toml) or name a file")
+        if sys.stdin.isatty():     # reading would wait for typing: say how to use '-' instead
+            raise InputError(f"{where}: standard input is a terminal; pipe a scenario in "
+                             f"(jetocp run - < s.toml) or name a file")
+        try:
+            data = getattr(sys.stdin, "buffer", sys.stdin).read(MAX_SCENARIO_BYTES + 1)
+        except OSError as exc:
+            raise InputError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+        return data.encode("utf-8") if isinstance(data, str) else data
+    try:
+        with open(path, "rb") as fh:
+            return fh.read(MAX_SCENARIO_BYTES + 1)
+    except IsADirectoryError:
+        raise InputError(f"{where}: is a directory (expected a TOML file)") from None
+    except FileNotFoundError:
+        raise InputError(f"{where}: not found") from None
+    except OSError as exc:
+        raise InputError(f"{where}: cannot be read ({exc.strerror or exc})") from None
+
+
+def read_scenario_text(path: str | Path) -> str:
+    """The text of a scenario: a file, a pipe (``<(cat s.toml)``) or standard input (``-``).
+    A UTF-8 byte-order mark is dropped; a directory, an unreadable, oversized, empty or
+    non-UTF-8 file is an InputError saying which. Streams are read once and remembered."""
+    where = f"scenario file '{STDIN if is_stdin(path) else path}'"
+    regular = not is_stdin(path) and Path(path).is_file()
+    key = None if regular else _stream_key(path)
+    data = _STREAMS.get(key) if key is not None else None
+    if data is None:
+        data = _read_bytes(path, where)
+        if key is not None:
+            _STREAMS[key] = data
+    if len(data) > MAX_SCENARIO_BYTES:
+        raise InputError(f"{where}: larger than {MAX_SCENARIO_BYTES >> 20} MB — not a scenario "
+                         f"(a scenario is a short TOML file)")
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise InputError(f"{where}: not UTF-8 text (UTF-16, by its byte-order mark); save it "
+                         f"as UTF-8")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{where}: not UTF-8 text (byte {exc.start + 1} is "
+                         f"0x{data[exc.start]:02x}); save it as UTF-8") from None
+    if not text.strip():
+        raise InputError(f"{where}: empty (expected a TOML scenario, e.g. kind = \"simulate\" "
+                         f"and its tables)")
+    return text
+
+
+def load_toml(path: str | Path) -> dict[str, Any]:
+    """Parse a scenario (see :func:`read_scenario_text` for what may be read and what is
+    refused); a syntax error is an InputError naming the line, a document of comments only
+    one saying so."""
+    where = f"scenario file '{STDIN if is_stdin(path) else path}'"
+    text = read_scenario_text(path)
+    try:
+        doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"scenario file '{path}': malformed TOML: {exc}") from None
+        lone_cr = "\r" in text.replace("\r\n", "")
+        hint = " (its lines end in a bare CR: save it with LF or CRLF line ends)" if lone_cr else ""
+        raise InputError(f"{where}: malformed TOML: {exc}{hint}") from None
+    if not doc:
+        raise InputError(f"{where}: only comments and blank lines (expected a TOML scenario, "
+                         f"e.g. kind = \"simulate\" and its tables)")
+    return doc
 
 
 def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[str] | None = None,
@@ -136,19 +251,31 @@ def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[st
     params = _preset(pname)
     raw_params = doc.get("params", {})
     if not isinstance(raw_params, Mapping):
-        raise InputError(f"{where}.params: expected a table of sections")
+        raise InputError(f"{where} [params]: expected a table of sections ([params.jetpack] "
+                         f"m_dry = 90, ...), got {raw_params!r}")
     params = params.override(raw_params, name=pname)
     if overrides:
-        params = params.override(list(overrides), name=pname)
+        try:
+            params = params.override(list(overrides), name=pname)
+        except ParameterError as exc:   # typed on the command line, not in the file: say so
+            raise ParameterError(_on_command_line(str(exc))) from None
     kind_tables = {k: doc[k] for k in (tables or {}) if k in doc}
     for k, keys in (tables or {}).items():
         if k in doc:
             if not isinstance(doc[k], Mapping):
-                raise InputError(f"{where}.{k}: expected a table")
+                raise InputError(f"{where} [{k}]: expected a table ([{k}] and its keys), got "
+                                 f"{k} = {doc[k]!r}")
             if keys is not None:
                 check_keys(doc[k], keys, f"{where} [{k}]")
     return Scenario(path=path, kind=kind, description=desc, params=params, tables=kind_tables,
                     raw=doc)
+
+
+def _on_command_line(msg: str) -> str:
+    """A parameter message for a ``--set`` item: "--set jetpack.m_dry = -1: ..."."""
+    if msg.startswith("--set"):
+        return msg
+    return f"--set {msg}" if re.match(r"[\w.]+ (=|and) ", msg) else f"--set: {msg}"
 
 
 def scenario_dirs() -> list[Path]:

@@ -112,7 +112,9 @@ def run(args: argparse.Namespace) -> int:
         check_keys(doc, BATCH_KEYS, where)
         base = doc.get("scenario")
         if not isinstance(base, str):
-            raise InputError(f"{where}: missing required key 'scenario' (the simulate scenario)")
+            raise InputError(f"{where}: missing required key 'scenario' (the simulate scenario)"
+                             if base is None else f"{where}: scenario = {base!r}: expected the "
+                             f"file name of the simulate scenario")
         base_path = (path.parent / base) if not Path(base).is_absolute() else Path(base)
         n = args.samples if args.samples is not None else doc.get("samples", 100)
         seed = args.seed if args.seed is not None else doc.get("seed", 0)
@@ -121,6 +123,9 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{where}.set: expected a list of 'KEY=VALUE' strings")
         overrides = list(extra) + overrides
         vary = doc.get("vary", {})
+        if not isinstance(vary, dict):
+            raise InputError(f"{where} [vary]: expected a table of [vary.\"<key>\"] tables, got "
+                             f"vary = {vary!r}")
     else:
         base_path, n = path, args.samples if args.samples is not None else 100
         seed = args.seed if args.seed is not None else 0
