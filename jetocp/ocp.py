@@ -30,7 +30,7 @@ import numpy as np
 from . import sizing, steady
 from .errors import InputError, SolverError
 from .models import INPUT_NAMES, STATE_NAMES, UNITS, models
-from .params import Conventions, Parameters, numeric_names
+from .params import Conventions, Parameters, from_degrees, numeric_names
 
 __all__ = [
     "Transcription", "OCPSpec", "CodesignSpec", "TrajectoryProblem", "OCPResult",
@@ -112,10 +112,10 @@ class _Spec:
             k = _scenario_key(f)
             if k in table:
                 v = table[k]
-                if f.metadata["deg"]:
-                    if isinstance(v, bool) or not isinstance(v, (int, float)):
-                        raise InputError(f"{where} [{cls._table}] {k} = {v!r}: expected degrees")
-                    v = math.radians(v)
+                if f.metadata["deg"]:       # checked in degrees: a message quotes the user's value
+                    md = f.metadata
+                    v = from_degrees(f"{where} [{cls._table}] {k}".strip(), v, md["lo"], md["hi"],
+                                     unit="deg/s" if md["unit"] == "rad/s" else "deg")
                 if isinstance(f.default, tuple):
                     v = tuple(v) if isinstance(v, (list, tuple)) else (v,)
                 kw[f.name] = v

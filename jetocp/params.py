@@ -24,6 +24,7 @@ from .errors import ParameterError
 __all__ = [
     "Environment", "Jetpack", "Hydraulics", "AUV", "Conventions", "Parameters",
     "thesis", "default", "preset", "PRESETS", "SECTIONS", "numeric_names", "field_specs",
+    "from_degrees", "to_degrees",
 ]
 
 
@@ -89,8 +90,42 @@ def _check(key: str, value: Any, md: Mapping[str, Any]) -> Any:
         v = int(round(v))
     lo, hi = md["lo"], md["hi"]
     if v < lo or v > hi or (md["lo_open"] and v == lo) or (md["hi_open"] and v == hi):
-        raise ParameterError(f"{key} = {value!r}: out of range, expected {allowed}")
+        # an angle typed in degrees under the radian key is the likely mistake: name the other key
+        hint = f" (in degrees: {key}_deg)" if md["unit"] == "rad" else ""
+        raise ParameterError(f"{key} = {value!r}: out of range, expected {allowed}{hint}")
     return v
+
+
+def from_degrees(key: str, value: Any, lo: float, hi: float, *, lo_open: bool = False,
+                 hi_open: bool = False, unit: str = "deg") -> float:
+    """An angle (or angular rate) given in degrees, as radians. ``lo``, ``hi``: the radian
+    range. Checked in degrees, so a message quotes the number the user typed under ``key``
+    (e.g. ``jetpack.alpha_max_deg = 90: out of range, expected a number in (0, 90) deg``)."""
+    md = dict(kind="float", unit=unit, lo=math.degrees(lo), hi=math.degrees(hi),
+              lo_open=lo_open, hi_open=hi_open)
+    rad = math.radians(_check(key, value, md))
+    if rad < lo or rad > hi or (lo_open and rad == lo) or (hi_open and rad == hi):
+        # within the range in degrees, at its bound after the conversion's rounding
+        raise ParameterError(f"{key} = {value!r}: out of range, expected {_range_text(md)}")
+    return rad
+
+
+def to_degrees(rad: float) -> float | None:
+    """The shortest number of degrees ``d`` with ``math.radians(d) == rad`` exactly — what a
+    ``_deg`` key must hold to give back the same radians (``jetocp show`` writes angles so) —
+    or None if no float does."""
+    d = math.degrees(rad)
+    for digits in range(1, 18):
+        c = float(f"{d:.{digits}g}")
+        if math.radians(c) == rad:
+            return c
+    for direction in (math.inf, -math.inf):
+        c = d
+        for _ in range(8):
+            c = math.nextafter(c, direction)
+            if math.radians(c) == rad:
+                return c
+    return None
 
 
 @dataclass(frozen=True)
@@ -285,10 +320,12 @@ class Parameters:
             if f.endswith("_deg") and f not in data[s]:
                 base = f[:-4]
                 if base in data[s] and _meta(s, base)["unit"] == "rad":
-                    if isinstance(value, bool) or not isinstance(value, (int, float)):
-                        raise ParameterError(f"{key} = {value!r}: wrong type, expected a number "
-                                             f"of degrees")
-                    data[s][base] = math.radians(value)
+                    if f"{s}.{base}" in flat:
+                        raise ParameterError(f"{key} and {s}.{base}: the same angle twice; give "
+                                             f"it once, in degrees ({key}) or radians")
+                    md = _meta(s, base)
+                    data[s][base] = from_degrees(key, value, md["lo"], md["hi"],
+                                                 lo_open=md["lo_open"], hi_open=md["hi_open"])
                     continue
             if f not in data[s]:
                 raise ParameterError(_unknown(f"{s}.{f}", _all_keys()))
@@ -341,6 +378,9 @@ def _flatten(values: Mapping[str, Any] | Iterable[str]) -> dict[str, Any]:
         return flat
     flat = {}
     for k, v in values.items():
+        if k in SECTIONS and not isinstance(v, Mapping):
+            raise ParameterError(f"params.{k} = {v!r}: expected a table of {k} parameters "
+                                 f"([params.{k}] and its keys)")
         if isinstance(v, Mapping):
             if k not in SECTIONS:
                 raise ParameterError(f"unknown parameter section '{k}': expected one of "

@@ -44,7 +44,7 @@ CASES: list[Case] = [
     Case("bad flag", ["steady", "--set", "model.intake_velocity_head=yes"], ["model.intake_velocity_head", "true or false"]),
     Case("efficiency > 1", ["steady", "--set", "hydraulics.eta=1.2"], ["hydraulics.eta", "1.2", "(0, 1]"]),
     Case("efficiency 0", ["steady", "--set", "hydraulics.eta=0"], ["hydraulics.eta", "(0, 1]"]),
-    Case("alpha_max 90 deg", ["steady", "--set", "jetpack.alpha_max_deg=90"], ["jetpack.alpha_max", "rad"]),
+    Case("alpha_max 90 deg", ["steady", "--set", "jetpack.alpha_max_deg=90"], ["jetpack.alpha_max_deg = 90", "(0, 90) deg"]),
     Case("degrees of a non-angle", ["steady", "--set", "jetpack.m_dry_deg=3"], ["jetpack.m_dry_deg", "unknown"]),
     Case("table areas other size", ["steady", "--set", "model.areas=table_6_1", "--set", "jetpack.D1=0.12"], ["table_6_1", "D1"]),
     Case("negative altitude", ["steady", "--altitude", "-1"], ["--altitude", "-1"]),
