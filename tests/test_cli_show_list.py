@@ -34,4 +34,5 @@ def test_show_fills_defaults_and_applies_overrides(capsys):
     assert 'integrator = "cvodes"' in out and "rk4_steps = 10" in out   # defaults the file omits
     assert main(["show", "takeoff_min_energy", "--set", "transcription.N=40"]) == 0
     out = capsys.readouterr().out
-    assert "N = 40" in out and "jet_velocity_max = inf" in out
+    # the optimiser's keys as its loader reads them (unit suffix), so the output runs again
+    assert "N = 40" in out and "jet_velocity_max_m_s = inf" in out

@@ -1,27 +1,37 @@
-"""`jetocp show SCENARIO.toml`: the fully resolved scenario, exactly what will run."""
+"""`jetocp show SCENARIO`: the fully resolved scenario, exactly what will run.
+
+What it prints is a scenario of the same kind that runs to the same result: ``jetocp show X
+--set K=V > y.toml`` then ``jetocp run|sweep|size|optimise|batch y.toml`` does what the same
+command does with ``X --set K=V``. So every key is written as the loaders read it (unit suffixes
+of the optimiser's tables, angles in degrees under ``_deg`` keys, to the last bit), and the
+scenarios it refers to (``[compare] simulation``, a batch file's ``scenario``) by absolute path.
+"""
 from __future__ import annotations
 
 import argparse
-import importlib
+import copy
+import dataclasses
 import json
 import math
+import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
+
+import numpy as np
 
 from ..cli import add_set_option
 from ..errors import InputError
 from ..output import to_jsonable
-from ..params import SECTIONS, field_specs, preset
-from ..scenario import find_scenario, load_toml
+from ..params import PRESETS, SECTIONS, Parameters, field_specs, preset, to_degrees
+from ..scenario import (STDIN, existing_input, find_scenario, is_stdin, load_toml,
+                        scenario_folder)
 
-# scenario kind -> the command module that runs it (and may resolve its tables' defaults)
-KIND_MODULE = {"batch": "batch", "sweep": "sweep", "size": "sweep"}
+# scenario kind -> the command module that resolves its tables' defaults (``resolved_tables``)
+KIND_MODULE = {"sweep": "sweep", "size": "sweep"}
 
 
-def _resolve_simulate(path: Path, overrides: list[str]) -> tuple[Any, dict[str, Any]]:
+def _resolve_simulate(path: Path, overrides: list[str]) -> tuple[Parameters, dict[str, Any]]:
     """The simulator's own loader and checks, then [simulation] with every default filled in."""
-    import copy
-
     from ..simulate import _options, build_system, load_sim_scenario
     sc = load_sim_scenario(path, overrides)
     build_system(sc)  # the same validation `jetocp run` does (inputs, references, reach)
@@ -34,128 +44,203 @@ def _resolve_simulate(path: Path, overrides: list[str]) -> tuple[Any, dict[str, 
     return sc.params, tables
 
 
-def _resolve_optimise(path: Path, overrides: list[str]) -> tuple[Any, dict[str, Any]]:
-    """The optimiser's own loader; its tables as the resolved specs (SI, internal names)."""
-    import dataclasses
+def _spec_table(spec: Any) -> dict[str, Any]:
+    """An option dataclass of the optimiser as its scenario table: the keys ``from_table``
+    reads (unit suffixes), angles back in degrees (exactly: the same radians on reading)."""
+    from ..ocp import _scenario_key
+    table: dict[str, Any] = {}
+    for f in dataclasses.fields(spec):
+        v = getattr(spec, f.name)
+        if f.metadata["deg"]:
+            d = to_degrees(v)
+            v = math.degrees(v) if d is None else d
+        table[_scenario_key(f)] = list(v) if isinstance(v, tuple) else v
+    return table
 
+
+def _resolve_optimise(path: Path, overrides: list[str]) -> tuple[Parameters, dict[str, Any]]:
+    """The optimiser's own loader; its specs written back as scenario tables."""
     from ..ocp import load_ocp_scenario
     cfg = load_ocp_scenario(path, overrides)
-    tables: dict[str, Any] = {"ocp": dataclasses.asdict(cfg["spec"]),
-                              "transcription": dataclasses.asdict(cfg["transcription"])}
+    tables: dict[str, Any] = {"ocp": _spec_table(cfg["spec"]),
+                              "transcription": _spec_table(cfg["transcription"])}
     if cfg.get("codesign") is not None:
-        tables["codesign"] = dataclasses.asdict(cfg["codesign"])
+        tables["codesign"] = _spec_table(cfg["codesign"])
     tables["verification"] = {"resim_tol": cfg["resim_tol"], "mesh_check": cfg["mesh_check"]}
-    if cfg.get("compare"):
-        tables["compare"] = {k: (str(v) if isinstance(v, Path) else v)
-                             for k, v in cfg["compare"].items()}
+    compare: dict[str, Any] = {}
+    if "path" in cfg["compare"]:     # found next to the scenario or bundled: found from anywhere
+        compare["simulation"] = str(Path(cfg["compare"]["path"]).resolve())
+    compare["settling_band"] = cfg["compare"]["settling_band"]
+    tables["compare"] = compare
     return cfg["scenario"].params, tables
 
 
-def _resolve_batch(path: Path, overrides: list[str]) -> tuple[Any, dict[str, Any]]:
-    """A batch file: its own keys, and the simulation it varies, resolved."""
+def _resolve_batch(path: Path, overrides: list[str]) -> dict[str, Any]:
+    """A batch file: its own keys as `jetocp batch` reads them (the ``--set`` items appended to
+    its ``set``, the scenario it varies by absolute path) and that simulation, resolved."""
+    from .batch import BATCH_KEYS
+    from ..scenario import check_keys
     doc = load_toml(path)
+    check_keys(doc, BATCH_KEYS, str(path))
     base = doc.get("scenario")
     if not isinstance(base, str):
-        raise InputError(f"{path}: missing 'scenario' (the simulation to vary, relative to the "
-                         f"batch file)")
+        raise InputError(f"{path}: missing required key 'scenario' (the simulate scenario)"
+                         if base is None else f"{path}: scenario = {base!r}: expected the file "
+                         f"name of the simulate scenario")
+    if not isinstance(doc.get("vary", {}), dict):
+        raise InputError(f"{path} [vary]: expected a table of [vary.\"<key>\"] tables, got "
+                         f"vary = {doc['vary']!r}")
     items = doc.get("set", [])
     if not isinstance(items, list) or not all(isinstance(i, str) for i in items):
-        raise InputError(f"{path}.set: expected a list of 'key=value' strings")
-    params, tables = _resolve_simulate(path.parent / base, [*items, *overrides])
-    tables = {"batch": {k: v for k, v in doc.items() if k not in ("kind", "description")},
-              **tables}
-    return params, tables
+        raise InputError(f"{path}.set: expected a list of 'KEY=VALUE' strings")
+    base_path = Path(base) if Path(base).is_absolute() else scenario_folder(path) / base
+    items = [*items, *overrides]
+    params, tables = _resolve_simulate(base_path, items)
+    batch = {"scenario": str(base_path.resolve()),
+             **{k: doc[k] for k in ("samples", "seed") if k in doc},
+             "set": items, "vary": doc.get("vary", {})}
+    return dict(kind="batch", description=doc.get("description", ""), params=params,
+                tables=tables, batch=batch)
 
 
-RESOLVERS = {"simulate": _resolve_simulate, "optimise": _resolve_optimise,
-             "batch": _resolve_batch}
+RESOLVERS = {"simulate": _resolve_simulate, "optimise": _resolve_optimise}
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("show", help="print the fully resolved scenario",
                        description="Print a scenario with every default filled in and every "
-                                   "override applied; values marked * differ from the preset.")
-    p.add_argument("scenario", help="scenario file, or the name of a bundled one")
-    p.add_argument("--json", action="store_true", help="print JSON instead of TOML-like text")
+                                   "override applied; values marked * differ from the preset. "
+                                   "The output is itself a scenario: `jetocp show X > y.toml` "
+                                   "runs to the same result as X.")
+    p.add_argument("scenario", help="scenario file, the name of a bundled one, or - (standard "
+                   "input)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of TOML")
     add_set_option(p)
     p.set_defaults(func=run)
 
 
 def resolved(path: Path, overrides: list[str]) -> dict[str, Any]:
+    """kind, description, preset, params (resolved) and tables (every default filled in);
+    for a batch file also ``batch``, its own keys."""
     doc = load_toml(path)
     kind = doc.get("kind", "simulate")
-    modname = KIND_MODULE.get(kind)
-    tables: dict[str, Any] = {k: v for k, v in doc.items() if isinstance(v, dict)
-                              and k not in ("kind", "description", "preset", "params")}
-    params = None
-    if kind in RESOLVERS:
-        params, tables = RESOLVERS[kind](path, overrides)
-    elif modname is not None:
-        try:
-            mod = importlib.import_module(f"jetocp.commands.{modname}")
-        except ModuleNotFoundError:
-            mod = None
-        if mod is not None and hasattr(mod, "resolved_tables"):
+    if kind == "batch":
+        r = _resolve_batch(path, overrides)
+    else:
+        tables: dict[str, Any] = {k: v for k, v in doc.items() if isinstance(v, dict)
+                                  and k not in ("kind", "description", "preset", "params")}
+        params = None
+        if kind in RESOLVERS:
+            params, tables = RESOLVERS[kind](path, overrides)
+        elif kind in KIND_MODULE:
+            import importlib
+            mod = importlib.import_module(f"jetocp.commands.{KIND_MODULE[kind]}")
             # the running command's own loader: validates the file and fills in its defaults
             params, tables = mod.resolved_tables(path, overrides)
-    if params is None:
-        from ..scenario import load_scenario
-        params = load_scenario(doc | {"kind": kind}, overrides,
-                               tables={k: None for k in tables}).params
-    return dict(kind=kind, description=doc.get("description", ""),
-                preset=doc.get("preset", "default"), params=params, tables=tables)
+        if params is None:
+            from ..scenario import load_scenario
+            params = load_scenario(doc | {"kind": kind}, overrides,
+                                   tables={k: None for k in tables}).params
+        r = dict(kind=kind, description=doc.get("description", ""), params=params,
+                 tables=tables)
+    p = r["params"]
+    r["preset"] = p.name if p.name in PRESETS else doc.get("preset", "default")
+    return r
 
 
 def run(args: argparse.Namespace) -> int:
-    path = find_scenario(args.scenario)
+    path = existing_input(args.scenario) or find_scenario(args.scenario)
     r = resolved(path, args.overrides)
-    base = preset(r["preset"])
-    params = r["params"]
     if args.json:
+        extra = {"batch": r["batch"]} if "batch" in r else {}
         print(json.dumps(to_jsonable({"kind": r["kind"], "description": r["description"],
-                                      "preset": r["preset"], "params": params.to_dict(),
-                                      **r["tables"]}), indent=2))
+                                      "preset": r["preset"], "params": r["params"].to_dict(),
+                                      **extra, **r["tables"]}), indent=2))
         return 0
-    units = {s["key"]: s["unit"] for s in field_specs()}
-    print(f"# {path}  (resolved; * = differs from preset '{r['preset']}')")
-    print(f'kind = "{r["kind"]}"')
-    print(f'description = {json.dumps(r["description"])}')
-    print(f'preset = "{r["preset"]}"')
-    for s in SECTIONS:
-        print(f"\n[params.{s}]")
-        for f, v in params.to_dict()[s].items():
-            key = f"{s}.{f}"
-            mark = "*" if v != base.get(key) else " "
-            unit = units[key]
-            extra = f" ({math.degrees(v):.4g} deg)" if unit == "rad" else ""
-            print(f"{f} = {_toml(v)}  # {mark} {unit}{extra}")
-    for name, table in r["tables"].items():
-        _print_table(name, table)
+    print("\n".join(render(STDIN if is_stdin(path) else str(path), r)))
     return 0
 
 
+def render(where: str, r: Mapping[str, Any]) -> list[str]:
+    """The resolved scenario as TOML lines (a batch file: its keys, then the simulation it
+    varies as comments)."""
+    head = [f'kind = "{r["kind"]}"', f"description = {_string(r['description'])}"]
+    body = _scenario_lines(r)
+    if r["kind"] != "batch":
+        return [f"# {where}  (resolved; * = differs from preset '{r['preset']}')", *head,
+                *body]
+    b = r["batch"]
+    lines = [f"# {where}  (resolved batch file; the simulation it varies follows as comments)",
+             *head]
+    lines += [f"{_key(k)} = {_toml(v)}" for k, v in b.items() if k != "vary"]
+    for key, spec in b["vary"].items():
+        lines += _table_lines(["vary", key], spec)
+    lines += ["", f"# --- {b['scenario']} with the set items above, resolved "
+                  f"(* = differs from preset '{r['preset']}'):"]
+    return lines + [f"# {ln}" if ln else "#" for ln in body]
+
+
+def _scenario_lines(r: Mapping[str, Any]) -> list[str]:
+    """preset, [params.*] (every field; angles in degrees) and the kind's tables."""
+    base, params = preset(r["preset"]), r["params"]
+    units = {s["key"]: s["unit"] for s in field_specs()}
+    lines = [f'preset = "{r["preset"]}"']
+    for s in SECTIONS:
+        lines += ["", f"[params.{s}]"]
+        for f, v in params.to_dict()[s].items():
+            key = f"{s}.{f}"
+            mark = "*" if v != base.get(key) else " "
+            deg = to_degrees(v) if units[key] == "rad" else None
+            if deg is not None:      # degrees at the edges; the same radians when read back
+                lines.append(f"{f}_deg = {_toml(deg)}  # {mark} deg ({v:.6g} rad)")
+            else:
+                lines.append(f"{f} = {_toml(v)}  # {mark} {units[key]}")
+    for name, table in r["tables"].items():
+        lines += _table_lines([name], table)
+    return lines
+
+
+# --- TOML ------------------------------------------------------------------------------------
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def _key(k: str) -> str:
+    return k if _BARE_KEY.fullmatch(k) else _string(k)
+
+
+def _string(s: str) -> str:
+    # JSON's escapes are TOML's, except that TOML also forbids a raw DEL
+    return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")
+
+
 def _toml(v: Any) -> str:
-    if isinstance(v, float) and not math.isfinite(v):
-        return "nan" if v != v else ("inf" if v > 0 else "-inf")
-    if isinstance(v, bool):
+    """One TOML value (inline tables and arrays nested)."""
+    if isinstance(v, (bool, np.bool_)):
         return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, float):
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        if not math.isfinite(v):
+            return "nan" if v != v else ("inf" if v > 0 else "-inf")
         return repr(v)
-    if isinstance(v, (list, tuple)):
+    if isinstance(v, (str, Path)):
+        return _string(str(v))
+    if isinstance(v, Mapping):
+        return "{" + ", ".join(f"{_key(str(k))} = {_toml(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, (list, tuple, np.ndarray)):
         return "[" + ", ".join(_toml(x) for x in v) + "]"
-    return str(v)
+    raise TypeError(f"jetocp show: no TOML form for {type(v).__name__} {v!r}")
 
 
-def _print_table(name: str, table: Any) -> None:
-    if isinstance(table, dict):
-        scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
-        print(f"\n[{name}]")
-        for k, v in scalars.items():
-            print(f"{k} = {_toml(v)}")
-        for k, v in table.items():
-            if isinstance(v, dict):
-                _print_table(f"{name}.{k}", v)
-    else:
-        print(f"\n{name} = {_toml(table)}")
+def _table_lines(path: list[str], table: Any) -> list[str]:
+    """``[a.b]`` with its values, then its sub-tables (TOML wants the values first)."""
+    if not isinstance(table, Mapping):
+        raise TypeError(f"jetocp show: [{'.'.join(path)}] is not a table")
+    lines = ["", "[" + ".".join(_key(str(p)) for p in path) + "]"]
+    lines += [f"{_key(str(k))} = {_toml(v)}" for k, v in table.items()
+              if not isinstance(v, Mapping)]
+    for k, v in table.items():
+        if isinstance(v, Mapping):
+            lines += _table_lines([*path, str(k)], v)
+    return lines
