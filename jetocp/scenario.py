@@ -17,6 +17,7 @@ import difflib
 import math
 import os
 import re
+import stat
 import sys
 import tomllib
 from dataclasses import dataclass, field
@@ -116,7 +117,7 @@ def scenario_folder(path: str | Path | None) -> Path:
     """Where names in a scenario (``[compare] simulation``, a batch file's ``scenario``) are
     looked up: the scenario's folder, or the working directory for standard input and pipes
     (``<(cat s.toml)`` is /dev/fd/N, which has no folder of its own)."""
-    if path is None or is_stdin(path) or not Path(path).is_file():
+    if path is None or is_stdin(path) or not _is_regular(path):
         return Path(".")
     return Path(path).parent
 
@@ -135,6 +136,14 @@ def existing_input(name: str | Path) -> Path | None:
     except OSError:               # there, but not to be looked at (permissions): load_toml says so
         return p
     return p
+
+
+def _is_regular(path: str | Path) -> bool:
+    """A regular file (not a pipe, a device, a folder); False where it cannot be looked at."""
+    try:
+        return stat.S_ISREG(os.stat(path).st_mode)
+    except (OSError, ValueError):
+        return False
 
 
 def _stream_key(path: str | Path) -> tuple[Any, ...] | None:
@@ -176,7 +185,7 @@ def read_scenario_text(path: str | Path) -> str:
     A UTF-8 byte-order mark is dropped; a directory, an unreadable, oversized, empty or
     non-UTF-8 file is an InputError saying which. Streams are read once and remembered."""
     where = f"scenario file '{STDIN if is_stdin(path) else path}'"
-    regular = not is_stdin(path) and Path(path).is_file()
+    regular = not is_stdin(path) and _is_regular(path)
     key = None if regular else _stream_key(path)
     data = _STREAMS.get(key) if key is not None else None
     if data is None:
