@@ -103,9 +103,23 @@ STDIN = "<stdin>"
 #: A scenario is a few kB of TOML; a larger file is a mistake (a CSV, a log, /dev/zero), and
 #: tomllib would hold all of it in memory first.
 MAX_SCENARIO_BYTES = 16 << 20
+#: Tables and arrays inside each other: a scenario has a handful of levels; hundreds would make
+#: every recursive walk (parsing, copying, checking) fail with a RecursionError instead.
+MAX_NESTING = 64
 #: Standard input and pipes can be read only once, but loaders (show, the PID comparison) read
 #: a scenario again: their text, by (name, device, inode, mtime) of the stream.
 _STREAMS: dict[tuple[Any, ...], bytes] = {}
+
+
+def _depth(doc: Any) -> int:
+    """How deeply tables and arrays nest in ``doc`` (a scalar: 0), without recursion."""
+    deepest, todo = 0, [(doc, 0)]
+    while todo:
+        node, d = todo.pop()
+        if isinstance(node, (dict, list)):
+            deepest = max(deepest, d + 1)
+            todo.extend((v, d + 1) for v in (node.values() if isinstance(node, dict) else node))
+    return deepest
 
 
 def is_stdin(path: str | Path) -> bool:
@@ -221,6 +235,11 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         lone_cr = "\r" in text.replace("\r\n", "")
         hint = " (its lines end in a bare CR: save it with LF or CRLF line ends)" if lone_cr else ""
         raise InputError(f"{where}: malformed TOML: {exc}{hint}") from None
+    except RecursionError:         # tomllib parses nested arrays and inline tables recursively
+        doc = None
+    if doc is None or _depth(doc) > MAX_NESTING:
+        raise InputError(f"{where}: arrays or tables nested more than {MAX_NESTING} levels deep "
+                         f"(a scenario nests a few)")
     if not doc:
         raise InputError(f"{where}: only comments and blank lines (expected a TOML scenario, "
                          f"e.g. kind = \"simulate\" and its tables)")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import datetime
 import json
 import math
 import re
@@ -226,6 +227,8 @@ def _toml(v: Any) -> str:
         return repr(v)
     if isinstance(v, (str, Path)):
         return _string(str(v))
+    if isinstance(v, (datetime.date, datetime.time)):    # TOML's own dates and times
+        return v.isoformat()
     if isinstance(v, Mapping):
         return "{" + ", ".join(f"{_key(str(k))} = {_toml(x)}" for k, x in v.items()) + "}"
     if isinstance(v, (list, tuple, np.ndarray)):

@@ -241,6 +241,12 @@ CASES = [
     _show_case("show copied batch file", "{d}/my/b.toml", [],
                ["/my/pid.toml", 'set = ["simulation.t_end=4"]'],
                files={"my/b.toml": MY_BATCH, "my/pid.toml": PID}, run="batch"),
+    _show_case("show quotes keys and strings", "{d}/s.toml", [],
+               ['[plots."my fig, 2"]', 'description = "two\\nlines, \\"quoted\\", é 🚀"'],
+               files={"s.toml": PID.replace(PID.split("\n")[1], 'description = "two\\nlines, '
+                                            '\\"quoted\\", é 🚀"') + '[plots."my fig, 2"]\n'
+                      'signals = ["z_m"]\ntitle = "x"\n'},
+               check=_has(description='two\nlines, "quoted", é 🚀')),
     # what show refuses in a batch file
     Case("show batch without scenario", ["show", "{d}/b.toml"], ["b.toml", "'scenario'"],
          files={"b.toml": 'kind = "batch"\nsamples = 3\n'}),

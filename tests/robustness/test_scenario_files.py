@@ -82,6 +82,10 @@ CASES: list[Case] = [
     # --- size -------------------------------------------------------------------------------
     Case("huge file", ["run", "{d}/big.toml"], ["big.toml", "larger than 16 MB"],
          files={"big.toml": SIM + "#" * MAX_SCENARIO_BYTES + "\n"}),
+    Case("endless device", ["show", "/dev/zero"], ["/dev/zero", "larger than 16 MB"]),
+    Case("arrays nested 100000 deep", ["run", "{d}/deep.toml"],
+         ["deep.toml", "nested more than 64 levels"],
+         files={"deep.toml": "a = " + "[" * 100000 + "]" * 100000 + "\n"}),
     Case("long comments still a scenario", ["show", "{d}/s.toml"], ['kind = "sweep"'], code=0,
          files={"s.toml": ("# " + "x" * 78 + "\n") * 20000 + SWEEP}),
     # --- a value where a table belongs (and the reverse) -------------------------------------
