@@ -179,7 +179,7 @@ def _located(exc: InputError, path: Path | None) -> InputError:
         msg += closest(sec.group(1), list(SECTIONS))
     m = re.search(r"unknown (?:key|signal|parameter(?: section)?|table) '([^']+)'", msg) or \
         re.search(r"([A-Za-z_][\w\[\]]*) = ", msg)
-    if m and path.is_file():
+    if m and path.is_file() and not msg.startswith("--set"):   # typed, not in the file
         key = m.group(1).split(".")[-1].split("[")[0]
         lines = path.read_text(encoding="utf-8").splitlines()
         # a dotted table path before the key ('jetpack.inputs.alpha.reference = 70'): search

@@ -37,8 +37,10 @@ def crlf(text: str) -> bytes:
 
 
 def _no_radians(d: Path, out: str, err: str) -> None:
-    """A message about an angle typed in degrees quotes degrees, never the converted radians."""
+    """A message about an angle typed in degrees quotes degrees, never the converted radians;
+    one about a --set item points at no line of the file (the file has the key too)."""
     assert "rad" not in err and "1.57" not in err and "0.785" not in err, err
+    assert not err.startswith("jetocp: error: --set") or "(line" not in err, err
 
 
 def _ran(d: Path, out: str, err: str) -> None:
