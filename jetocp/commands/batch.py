@@ -19,7 +19,7 @@ import numpy as np
 
 from ..cli import add_set_option
 from ..errors import InputError
-from ..scenario import check_keys, load_toml, resolve_reference
+from ..scenario import check_keys, load_toml, resolve_reference, scenario_name
 
 BATCH_KEYS = ["kind", "description", "scenario", "samples", "seed", "set", "vary"]
 
@@ -113,7 +113,9 @@ def run(args: argparse.Namespace) -> int:
         check_keys(doc, BATCH_KEYS, where)
         base = doc.get("scenario")
         if not isinstance(base, str):
-            raise InputError(f"{where}: missing required key 'scenario' (the simulate scenario)")
+            raise InputError(f"{where}: missing required key 'scenario' (the simulate scenario)"
+                             if base is None else f"{where}: scenario = {base!r}: expected the "
+                             f"file name of the simulate scenario")
         base_path = resolve_reference(base, path, f"{where}: scenario")
         n = args.samples if args.samples is not None else doc.get("samples", 100)
         seed = args.seed if args.seed is not None else doc.get("seed", 0)
@@ -122,6 +124,9 @@ def run(args: argparse.Namespace) -> int:
             raise InputError(f"{where}.set: expected a list of 'KEY=VALUE' strings")
         overrides = list(extra) + overrides
         vary = doc.get("vary", {})
+        if not isinstance(vary, dict):
+            raise InputError(f"{where} [vary]: expected a table of [vary.\"<key>\"] tables, got "
+                             f"vary = {vary!r}")
     else:
         base_path, n = path, args.samples if args.samples is not None else 100
         seed = args.seed if args.seed is not None else 0
@@ -164,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
     res = simulate_batch(base_path, samples, overrides, threads=args.threads)
     import matplotlib
     matplotlib.use("Agg")         # the CLI only writes PNGs (the library leaves the backend)
-    out = Path(args.out) if args.out else Path("results") / f"batch_{path.stem}"
+    out = Path(args.out) if args.out else Path("results") / f"batch_{scenario_name(path)}"
     with atomic_dir(out) as tmp:
         write_csv(tmp / "batch.csv", res.table())
         write_json(tmp / "summary.json", res.summary())

@@ -16,6 +16,7 @@ from typing import Any
 from ..cli import add_scenario_args
 from ..errors import InputError
 from ..ocp import load_ocp_scenario, optimise
+from ..scenario import scenario_name
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -37,7 +38,7 @@ def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    out = Path(args.out) if args.out else Path("results") / Path(args.scenario).stem
+    out = Path(args.out) if args.out else Path("results") / scenario_name(args.scenario)
     _check_out(out)          # before solving: a bad --out should not cost the solve first
     res = optimise(args.scenario, args.overrides)
     res.write(str(out), figures=not args.no_figures)

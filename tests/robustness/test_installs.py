@@ -42,9 +42,10 @@ def _compare_path(expected: Path | str):
     """After `show` of an optimise scenario: its [compare] path is ``expected`` ({d}-relative
     when a str)."""
     def check(d: Path, out: str, err: str) -> None:
-        line = next(ln for ln in out.splitlines() if ln.startswith("path = "))
+        compare = out.split("\n[compare]\n", 1)[1]
+        line = next(ln for ln in compare.splitlines() if ln.startswith("simulation = "))
         want = d / expected if isinstance(expected, str) else expected
-        assert Path(json.loads(line.split(" = ", 1)[1])) == want, line
+        assert Path(json.loads(line.split(" = ", 1)[1])) == want.resolve(), line
     return check
 
 
