@@ -1,11 +1,13 @@
 """Memory: estimate before starting, refuse what would not fit."""
 from __future__ import annotations
 
+import contextlib
 import os
+from typing import Iterator
 
 from .errors import InputError
 
-__all__ = ["available_memory", "check_memory", "SAFE_SHARE"]
+__all__ = ["available_memory", "check_memory", "memory_guard", "SAFE_SHARE"]
 
 #: the share of available memory one job may plan to use
 SAFE_SHARE = 0.5
@@ -44,3 +46,15 @@ def check_memory(estimate: float, what: str, hint: str = "") -> None:
         raise InputError(f"{what}: needs about {_fmt(estimate)} of memory, more than the "
                          f"{_fmt(limit)} limit ({SAFE_SHARE:.0%} of the {_fmt(limit / SAFE_SHARE)} "
                          f"available){tail}")
+
+
+@contextlib.contextmanager
+def memory_guard(estimate: float, what: str, hint: str = "") -> Iterator[None]:
+    """Turn a MemoryError inside the block into InputError (exit 2) naming the estimate: the
+    estimate passed :func:`check_memory` but the memory was not there when it was needed."""
+    try:
+        yield
+    except MemoryError:
+        tail = f"; {hint}" if hint else ""
+        raise InputError(f"{what}: ran out of memory (estimated {_fmt(estimate)}, "
+                         f"{_fmt(available_memory())} available now){tail}") from None

@@ -326,6 +326,13 @@ def _axis(spec: Mapping[str, Any], name: str, where: str, default: np.ndarray) -
         step = _num(spec, f"{name}_step", where)
         if step <= 0:
             raise InputError(f"{where}.{name}_step = {step!r}: expected a step > 0 m")
+        if hi > lo and step > (hi - lo) * (1 + 1e-12):
+            # lo:step:hi would be the single point lo: the box the user gave would silently
+            # collapse (and with it the NLP's bounds)
+            raise InputError(f"{where}.{name}_step = {step:g} m is wider than the range "
+                             f"{name}_min..{name}_max = {lo:g}..{hi:g} m ({hi - lo:g} m): the "
+                             f"axis would be the single point {lo:g} m; expected a step <= "
+                             f"{hi - lo:g} m (or {name}_min = {name}_max for one diameter)")
         # MATLAB's lo:step:hi, endpoint included when it falls on the grid (to rounding)
         n = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9)) + 1
         if n > 100_000:
@@ -438,6 +445,12 @@ GEOMETRY = "geometry_D2_below_D1"
 
 _CHUNK = 65536
 _COMPILE_MIN_POINTS = 200_000
+
+#: Bytes of a contour map: matplotlib's copies of the drawn grid (measured: ~430 B per point,
+#: tracemalloc), drawn on at most _PLOT_MAX_AXIS points per axis (see SweepResult.plot).
+_PLOT_BYTES_PER_POINT = 450
+_PLOT_MAX_AXIS = 800
+_PLOT_RESAMPLE = 161
 
 
 @functools.lru_cache(maxsize=16)
@@ -606,6 +619,19 @@ class SweepResult:
                 bar.close()
         return path
 
+    def _thinned(self, max_axis: int) -> "SweepResult":
+        """Every k-th grid point (ends kept), at most ``max_axis`` per axis: what a map can
+        show of a finer grid, without matplotlib copying every point (sweep_memory)."""
+        i, j = (np.unique(np.linspace(0, n - 1, min(n, max_axis)).round().astype(int))
+                for n in self.grid.shape)
+        g = self.grid
+        return SweepResult(params=self.params,
+                           grid=Grid(g.D1[i], g.D2[j], g.altitude_m, g.check_altitudes_m),
+                           constraints=self.constraints,
+                           data={k: v[np.ix_(i, j)] for k, v in self.data.items()},
+                           margins={k: v[np.ix_(i, j)] for k, v in self.margins.items()},
+                           evaluator=self.evaluator, seconds=self.seconds, tol=self.tol)
+
     def summary(self) -> dict[str, Any]:
         """Counts, the best feasible design, the dissertation's choice and a plain message."""
         feas = self.feasible
@@ -651,14 +677,15 @@ class SweepResult:
 
     def plot(self, out_dir: str | Path | None = None, quantities: Iterable[str] | None = None,
              formats: Sequence[str] = ("png", "svg"), optimum: tuple[float, float] | None = None,
-             optimum_label: str = "optimum", resample: int = 161) -> list[Any]:
+             optimum_label: str = "optimum", resample: int = _PLOT_RESAMPLE) -> list[Any]:
         """One contour map per quantity over (D1, D2) [mm] (Fig 5.2-5.7): infeasible region
         hatched, constraint boundaries drawn and labelled, the dissertation's (100, 50) mm and
         the optimum (``optimum`` or the best feasible grid point) marked, the grid points dotted.
 
         A grid coarser than ``resample`` points per axis is drawn from the same Function
         evaluated on a ``resample``² grid over its box, so contours and constraint boundaries
-        are the model's, not straight lines between Appendix B's 1-cm points.
+        are the model's, not straight lines between Appendix B's 1-cm points; a grid finer than
+        _PLOT_MAX_AXIS (800) points per axis is drawn on every k-th point (what 800 pixels show).
         Saves ``<out_dir>/<quantity>.<fmt>``; returns the paths (or the figures if no out_dir).
         """
         import matplotlib
@@ -680,6 +707,8 @@ class SweepResult:
                                            np.linspace(g.D2[0], g.D2[-1], resample),
                                            g.altitude_m, g.check_altitudes_m),
                          self.constraints, progress=False, tol=self.tol)
+        elif max(self.grid.shape) > _PLOT_MAX_AXIS:
+            view = self._thinned(_PLOT_MAX_AXIS)
         out: list[Any] = []
         X, Y = np.meshgrid(view.D1 * 1e3, view.D2 * 1e3, indexing="ij")
         # infinite margins (the weight ratio at z = 0) are clipped so contours stay drawable
@@ -806,6 +835,49 @@ def _margins_at(params: Parameters, cs: Sequence[Constraint], D1: float, D2: flo
     return out
 
 
+def sweep_memory(grid: Grid, n_constraints: int, *, csv: bool = False,
+                 figures: bool = False) -> float:
+    """Peak bytes of :func:`sweep` over ``grid`` (plus writing grid.csv and the maps).
+
+    In float64 words per grid point (measured with tracemalloc, docs/sizing.md): the design
+    altitude's quantities (one word each), a second altitude's beside them while it is being
+    evaluated, one margin per constraint and the D2 < D1 geometry, the D1/D2 mesh and ~5 words
+    of padding and temporaries; writing grid.csv adds the flat columns (mesh, feasibility, the
+    violation mask, its sort and labels, ~8 words) to the kept quantities and margins.
+    Measured on 1000 × 1000 with the five Chapter-5 constraints: 256 B per point at one
+    altitude (estimate 272), 290 writing grid.csv (296), 434 at five altitudes (440)."""
+    n = grid.D1.size * grid.D2.size
+    nq = len(_QNAMES)
+    words = nq * (2 if len(grid.altitudes) > 1 else 1) + n_constraints + 1 + 2 + 5
+    if csv:
+        words = max(words, nq + n_constraints + 1 + 2 + 8)
+    total = 8.0 * words * n
+    if figures:
+        drawn = min(grid.D1.size, _PLOT_MAX_AXIS) * min(grid.D2.size, _PLOT_MAX_AXIS)
+        total += _PLOT_BYTES_PER_POINT * max(drawn, _PLOT_RESAMPLE ** 2)
+    return total
+
+
+def grid_label(grid: Grid) -> str:
+    """'sweep grid 7000 × 7000 at 5 altitudes' (the job named in memory messages)."""
+    k = len(grid.altitudes)
+    return (f"grid {grid.D1.size} × {grid.D2.size}" + (f" at {k} altitudes" if k > 1 else ""))
+
+
+_COARSER = ("use a coarser grid (fewer points: grid.D1_n / grid.D2_n, a larger D1_step / "
+            "D2_step, fewer n_altitudes)")
+
+
+def check_sweep_memory(grid: Grid, n_constraints: int, *, csv: bool = False,
+                       figures: bool = False, what: str = "sweep") -> float:
+    """InputError (exit 2) naming the estimate and the limit when the sweep would not fit in
+    memory (:func:`jetocp.resources.check_memory`); returns the estimate [bytes]."""
+    from .resources import check_memory
+    est = sweep_memory(grid, n_constraints, csv=csv, figures=figures)
+    check_memory(est, f"{what} {grid_label(grid)}", _COARSER)
+    return est
+
+
 def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
           constraints: Sequence[Constraint] | Mapping[str, Any] | None = None, *,
           compile: bool | str = "auto", progress: bool = True, tol: float = 1e-9) -> SweepResult:
@@ -816,11 +888,21 @@ def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     ``[constraints]`` table (default: :data:`CHAPTER5`). ``compile``: compile the mapped Function
     to C ('auto': for grids of 2e5 points or more, if a C compiler is found).
     A point is feasible if every constraint margin is <= ``tol`` at every check altitude.
+    Refused (InputError) when the grid would not fit in memory (:func:`sweep_memory`).
     """
-    from .output import Progress
+    from .resources import memory_guard
     g = grid_from_spec(grid)
     cs = constraints_from_spec(constraints)
     _check_areas(params, g.D1, g.D2)
+    est = check_sweep_memory(g, len(cs))
+    with memory_guard(est, f"sweep {grid_label(g)}", _COARSER):
+        return _sweep(params, g, cs, compile, progress, tol)
+
+
+def _sweep(params: Parameters, g: Grid, cs: list[Constraint], compile: bool | str,
+           progress: bool, tol: float) -> SweepResult:
+    """:func:`sweep` once its inputs are checked."""
+    from .output import Progress
     t0 = time.perf_counter()
     D1, D2 = np.meshgrid(g.D1, g.D2, indexing="ij")
     n = D1.size
@@ -840,6 +922,9 @@ def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
                         # a quantity the model cannot evaluate (NaN) excludes the point
                         np.maximum(margins[c.name], np.where(np.isnan(m), np.inf, m),
                                    out=margins[c.name])
+            # the next altitude's quantities must not be allocated beside this one's as well
+            # as the design altitude's (kept in ``data``): sweep_memory counts two sets
+            del q
     finally:
         if bar is not None:
             bar.close()
@@ -1206,6 +1291,37 @@ def _p_vector(params: Parameters, opts: NLPOptions, x: Sequence[float]) -> np.nd
     return p
 
 
+def _box_grid(opts: NLPOptions, g: Grid, n: int) -> Grid:
+    """An n × n grid over the NLP's D1 × D2 box (one point on a fixed axis), g's altitudes."""
+    (lo1, hi1), (lo2, hi2) = opts.bounds["D1"], opts.bounds["D2"]
+    return Grid(np.linspace(lo1, hi1, n) if hi1 > lo1 else np.array([lo1]),
+                np.linspace(lo2, hi2, n) if hi2 > lo2 else np.array([lo2]),
+                g.altitude_m, g.check_altitudes_m)
+
+
+def size_memory(grid: Grid, opts: NLPOptions, n_constraints: int, *,
+                figures: bool = False) -> float:
+    """Peak bytes of :func:`size`: the sweep of its check grid (``check_grid_n`` squared, at
+    every check altitude; the NLP itself is small) and, when the objective is aggregated over
+    the altitudes, one more word per point and altitude."""
+    fine = _box_grid(opts, grid, opts.check_grid_n)
+    est = sweep_memory(fine, n_constraints, figures=figures)
+    if opts.aggregate != "design":
+        est += 8.0 * fine.D1.size * fine.D2.size * len(fine.altitudes)
+    return est
+
+
+def check_size_memory(grid: Grid, opts: NLPOptions, n_constraints: int, *,
+                      figures: bool = False) -> float:
+    """InputError (exit 2) naming the estimate and the limit when :func:`size` would not fit in
+    memory; returns the estimate [bytes]."""
+    from .resources import check_memory
+    est = size_memory(grid, opts, n_constraints, figures=figures)
+    check_memory(est, f"size: check {grid_label(_box_grid(opts, grid, opts.check_grid_n))}",
+                 "lower nlp.check_grid_n (or n_altitudes)")
+    return est
+
+
 def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
          constraints: Sequence[Constraint] | Mapping[str, Any] | None = None,
          nlp: NLPOptions | Mapping[str, Any] | None = None, *,
@@ -1219,8 +1335,10 @@ def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     Function, compared with a fine grid), or 'infeasible' when no design in the bounds meets the
     constraints (the least-violating design, the conflicting constraints, the limit each one
     would need alone and whether a wider box admits a design). Raises :class:`SolverError` when
-    IPOPT fails to converge on a problem that has feasible designs.
+    IPOPT fails to converge on a problem that has feasible designs, InputError when the check
+    grid would not fit in memory (:func:`size_memory`).
     """
+    from .resources import memory_guard
     t0 = time.perf_counter()
     g = grid_from_spec(grid)
     cs = constraints_from_spec(constraints)
@@ -1231,6 +1349,14 @@ def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
         raise InputError(f"[nlp]: D2 bounds [{lo2:g}, {hi2:g}] m lie above D1 bounds "
                          f"[{lo1:g}, {hi1:g}] m: the nozzle is fed by the hose, D2 < D1 is "
                          f"never possible in this box")
+    est = check_size_memory(g, opts, len(cs))
+    with memory_guard(est, "size", "lower nlp.check_grid_n (or n_altitudes)"):
+        return _size(params, g, cs, opts, progress, t0)
+
+
+def _size(params: Parameters, g: Grid, cs: list[Constraint], opts: NLPOptions,
+          progress: bool, t0: float) -> SizingResult:
+    """:func:`size` once its inputs are checked."""
     # no constraint at all is a legitimate problem: the box bounds and D2 < D1 keep it bounded
     # (the minimum then sits on the bounds and is reported as such)
     # a coarse sweep over the box for the initial guess (every variable beyond D1/D2 at its
@@ -1239,11 +1365,7 @@ def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     extra = {NLP_VARIABLES[v]: (int(round(x)) if v == "n_nozzles" else x)
              for v, x in zip(opts.variables[2:], _start_extra(opts, params))}
     base_start = params.override(extra) if extra else params
-    (lo1, hi1), (lo2, hi2) = opts.bounds["D1"], opts.bounds["D2"]
-    coarse = Grid(np.linspace(lo1, hi1, 41) if hi1 > lo1 else np.array([lo1]),
-                  np.linspace(lo2, hi2, 41) if hi2 > lo2 else np.array([lo2]),
-                  g.altitude_m, g.check_altitudes_m)
-    sw0 = sweep(base_start, coarse, cs, progress=False)
+    sw0 = sweep(base_start, _box_grid(opts, g, 41), cs, progress=False)
     x0 = _start(sw0, opts, base_start, opts.objective)
     prob = _NLP(base, cs, g, opts)
     scale = max(abs(float(prob.raw_obj(x0, _p_vector(base, opts, x0)))), 1e-12)
@@ -1254,20 +1376,19 @@ def size(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
     if not sol["success"]:
         # IPOPT's infeasibility verdict is local: if a fine grid has feasible points, restart
         # from the best one before believing it
-        n = opts.check_grid_n
-        fine0 = Grid(np.linspace(lo1, hi1, n) if hi1 > lo1 else np.array([lo1]),
-                     np.linspace(lo2, hi2, n) if hi2 > lo2 else np.array([lo2]),
-                     g.altitude_m, g.check_altitudes_m)
-        swf = sweep(base_start, fine0, cs, progress=progress)
-        if not swf.feasible.any():
+        swf = sweep(base_start, _box_grid(opts, g, opts.check_grid_n), cs, progress=progress)
+        n_feasible = int(swf.feasible.sum())
+        if not n_feasible:
             return _infeasible_or_fail(base, cs, g, opts, sol, x0, t0, progress)
+        x_restart = _start(swf, opts, base_start, opts.objective)
+        del swf          # the grid check sweeps this grid again: not two of them in memory
         first = sol
-        sol = prob.solve(_start(swf, opts, base_start, opts.objective), scale=scale)
+        sol = prob.solve(x_restart, scale=scale)
         if sol["success"] and "n_nozzles" in opts.variables:
             sol, relaxation = _integer_nozzles(prob, sol, opts, scale)
         if not sol["success"]:
             raise SolverError(f"IPOPT did not converge (status {first['status']}, then "
-                              f"{sol['status']} from the best of {int(swf.feasible.sum())} "
+                              f"{sol['status']} from the best of {n_feasible} "
                               f"feasible grid points): no result", sol)
     x = sol["x"]
     pr = _params_at(base, opts, x)
@@ -1404,18 +1525,16 @@ def _grid_check(params: Parameters, g: Grid, cs: Sequence[Constraint], opts: NLP
                 design: Mapping[str, float], obj: float, progress: bool
                 ) -> tuple[dict[str, Any], SweepResult]:
     """Sweep the D1 × D2 box on a fine grid (other variables at the optimum) and compare."""
-    n = opts.check_grid_n
-    (lo1, hi1), (lo2, hi2) = opts.bounds["D1"], opts.bounds["D2"]
-    fine = Grid(np.linspace(lo1, hi1, n) if hi1 > lo1 else np.array([lo1]),
-                np.linspace(lo2, hi2, n) if hi2 > lo2 else np.array([lo2]),
-                g.altitude_m, g.check_altitudes_m)
+    fine = _box_grid(opts, g, opts.check_grid_n)
     sw = sweep(params, fine, cs, progress=progress)
     feas = sw.feasible
     if opts.aggregate == "design":
         val = sw.data[opts.objective]
     else:
-        vals = [evaluate(params, *np.meshgrid(fine.D1, fine.D2, indexing="ij"), z)[opts.objective]
-                for z in fine.altitudes]
+        # a copy of the one column: evaluate's columns are views that would keep every
+        # altitude's whole set of quantities alive (size_memory counts one word per altitude)
+        vals = [np.array(evaluate(params, *np.meshgrid(fine.D1, fine.D2, indexing="ij"),
+                                  z)[opts.objective]) for z in fine.altitudes]
         val = np.max(vals, axis=0) if opts.aggregate == "max" else np.mean(vals, axis=0)
     n_feas = int(feas.sum())
     rel_tol = 1e-7

@@ -28,9 +28,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..resources import memory_guard
+    from ..sizing import check_size_memory
+    cfg = load(args.scenario, args.overrides)
+    # before any work: the check grid and its map must fit in memory
+    est = check_size_memory(cfg["grid"], cfg["nlp"], len(cfg["constraints"]),
+                            figures=not args.no_figures)
+    with memory_guard(est, "size", "lower nlp.check_grid_n (or n_altitudes)"):
+        return _run(args, cfg)
+
+
+def _run(args: argparse.Namespace, cfg: dict) -> int:
     from ..output import atomic_dir, write_json
     from ..sizing import size
-    cfg = load(args.scenario, args.overrides)
     sc = cfg["scenario"]
     res = size(sc.params, cfg["grid"], cfg["constraints"], cfg["nlp"], progress=True)
     summary = res.summary()

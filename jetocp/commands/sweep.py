@@ -123,9 +123,19 @@ def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..resources import memory_guard
+    from ..sizing import _COARSER, check_sweep_memory, grid_label
+    cfg = load(args.scenario, args.overrides)
+    figures = not args.no_figures and bool(cfg["figures"])
+    # before any work: the grid, grid.csv and the maps must fit in memory
+    est = check_sweep_memory(cfg["grid"], len(cfg["constraints"]), csv=True, figures=figures)
+    with memory_guard(est, f"sweep {grid_label(cfg['grid'])}", _COARSER):
+        return _run(args, cfg, figures)
+
+
+def _run(args: argparse.Namespace, cfg: dict[str, Any], figures: bool) -> int:
     from ..output import atomic_dir, write_json
     from ..sizing import sweep
-    cfg = load(args.scenario, args.overrides)
     sc = cfg["scenario"]
     compile_ = {"auto": "auto", "yes": True, "no": False}[args.compile]
     res = sweep(sc.params, cfg["grid"], cfg["constraints"], compile=compile_, progress=True)
@@ -137,11 +147,11 @@ def run(args: argparse.Namespace) -> int:
     with atomic_dir(out) as tmp:
         res.to_csv(tmp / "grid.csv", progress=True)
         write_json(tmp / "summary.json", summary)
-        if not args.no_figures and cfg["figures"]:
+        if figures:
             (tmp / "figures").mkdir()
             res.plot(tmp / "figures", cfg["figures"], formats=cfg["formats"], optimum=optimum,
                      optimum_label=label)
-    print_summary(summary, out, figures=not args.no_figures and bool(cfg["figures"]))
+    print_summary(summary, out, figures=figures)
     return 0
 
 
