@@ -460,6 +460,7 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                          f"{spec.z_min:g}")
     if spec.end == "cruise" and spec.model == "jetpack_1d":
         raise InputError("[ocp] end = 'cruise' needs model = 'jetpack_2d' or 'jetpack_3d'")
+    _check_actuator_limits(params, spec)
     if spec.minimise == "time" and spec.T_min == spec.T_max:
         raise InputError(f"[ocp] minimise = 'time' with T_min_s = T_max_s = {spec.T_max:g}: the "
                          f"final time is fixed, there is nothing to minimise (IPOPT would return "
@@ -532,6 +533,25 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                              f"° > alpha_max_deg = {math.degrees(spec.alpha_max):g}")
         if spec.end == "cruise" and spec.v_f > spec.v_max:
             raise InputError(f"[ocp] v_f_m_s = {spec.v_f:g} > v_max_m_s = {spec.v_max:g}")
+
+
+def _check_actuator_limits(params: Parameters, spec: OCPSpec) -> None:
+    """The OCP's actuator limits may narrow the hardware's, never widen them: a flow above the
+    pump's hydraulics.mdot_max or a thrust angle beyond the nozzle's jetpack.alpha_max would be
+    an optimum the pack cannot fly (the simulator saturates at them)."""
+    pump = params.hydraulics.mdot_max
+    if spec.mdot_max > pump:
+        raise InputError(f"[ocp] mdot_max_kg_s = {spec.mdot_max:g} is above the pump's limit "
+                         f"hydraulics.mdot_max = {pump:g} kg/s: the optimum could use a flow the "
+                         f"pump cannot deliver; expected mdot_max_kg_s <= {pump:g} (or a "
+                         f"bigger pump: --set hydraulics.mdot_max={spec.mdot_max:g})")
+    nozzle = params.jetpack.alpha_max
+    if spec.model != "jetpack_1d" and spec.alpha_max > nozzle * (1 + 1e-12):
+        a, n = math.degrees(spec.alpha_max), math.degrees(nozzle)
+        raise InputError(f"[ocp] alpha_max_deg = {a:g} is above the nozzle's limit "
+                         f"jetpack.alpha_max = {n:g} deg: the optimum could tilt the thrust "
+                         f"further than the nozzle turns; expected alpha_max_deg <= {n:g} (or "
+                         f"--set jetpack.alpha_max_deg={a:g})")
 
 
 def _check_hose_length(params: Parameters, spec: OCPSpec) -> None:
@@ -726,6 +746,37 @@ def _unit_suffix(u: str) -> str:
 
 
 # ---------------------------------------------------------------------------------------------
+#: Peak bytes per evaluation point of the dynamics (a collocation point or an RK4 stage) of a
+#: built and solved NLP — the expanded graph, its derivatives and IPOPT's KKT factor — by model
+#: dimension. Measured (VmHWM of the process, tests' scenarios, degree 1-9, N 30-5000):
+#: 1D 100-125 KB, 2D 240 KB, 3D 400-700 KB (growing with N).
+_OCP_BYTES_PER_POINT = {1: 130e3, 2: 300e3, 3: 800e3}
+
+
+def ocp_memory(spec: OCPSpec, tr: Transcription) -> float:
+    """Estimated peak bytes of one :class:`TrajectoryProblem` (build and solve)."""
+    points = tr.degree if tr.method == "collocation" else 4 * tr.substeps
+    return _OCP_BYTES_PER_POINT[_model_dim(spec.model)] * tr.N * points
+
+
+def check_ocp_memory(spec: OCPSpec, tr: Transcription, codesign: CodesignSpec | None = None,
+                     mesh_check: bool = False) -> float:
+    """InputError (exit 2) naming the estimate and the limit when the problem — with the second
+    mesh (N/2) or a co-design grid problem built beside it — would not fit in memory
+    (:func:`jetocp.resources.check_memory`); returns the estimate [bytes]."""
+    from .resources import check_memory
+    one = ocp_memory(spec, tr)
+    beside = ocp_memory(spec, tr.replace(N=max(2, tr.N // 2))) if mesh_check else 0.0
+    if codesign is not None and codesign.grid_D1 > 0 and codesign.grid_D2 > 0:
+        beside = max(beside, one)
+    how = (f"collocation degree {tr.degree}" if tr.method == "collocation" else
+           f"multiple shooting, {tr.substeps} RK4 step(s) per interval")
+    check_memory(one + beside, f"optimise: {spec.model}, N = {tr.N} intervals, {how}"
+                 + (" (and the N/2 mesh check)" if mesh_check else ""),
+                 "use fewer intervals (transcription.N) or a lower degree")
+    return one + beside
+
+
 class TrajectoryProblem:
     """One transcribed OCP, built once and solvable many times.
 
@@ -747,6 +798,7 @@ class TrajectoryProblem:
         self.tr = transcription or Transcription()
         self.codesign = codesign
         check_feasible(params, self.spec, self.tr, codesign)
+        check_ocp_memory(self.spec, self.tr)
         self.model = _augmented(params, self.spec.model)
         self._solvers: dict[bool, Any] = {}
         self._signal_maps: tuple[ca.Function, ca.Function] | None = None
@@ -1488,13 +1540,16 @@ def settling_time(t: np.ndarray, z: np.ndarray, z_f: float, band: float = 0.02) 
     return float(t[outside[-1] + 1])
 
 
-def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02) -> dict[str, Any]:
+def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02,
+                            resim_tol: float = 1e-3) -> dict[str, Any]:
     """The optimal take-off beside a closed-loop run (``sim.t``, ``sim.signals`` with ``z_m``,
     ``mdot_kg_s``, ``pump_power_W``) that flies to the same hover.
 
     The closed-loop run is taken up to its settling time t_s (|z − z_f| ≤ band·z_f for good);
     its energy is ∫ pump power dt over [0, t_s]. Two optimal numbers are given: the free-time
-    optimum, and the optimum with T fixed to t_s (same duration; a re-solve of the same NLP)."""
+    optimum, and the optimum with T fixed to t_s (same duration; a re-solve of the same NLP),
+    whose re-simulated final state is judged against ``resim_tol`` like the optimum's."""
+    from .checks import judge
     spec = res.spec
     t = np.asarray(sim.t, float)
     z = np.asarray(sim.signals["z_m"], float)
@@ -1530,6 +1585,10 @@ def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02) -> dic
                 "status": r2.status, "energy_J": r2.energy_J, "time_s": r2.final_time_s,
                 "peak_power_W": r2.peak_power_W, "peak_mass_flow_kg_s": r2.peak_mass_flow_kg_s,
                 "resim_final_error": r2.resim_final_error}
+            if r2.success:
+                chk = judge(r2.resim_final_error, resim_tol)
+                out["optimal_same_time"].update(resim_tolerance=resim_tol,
+                                                resim_within_tolerance=chk["within_tolerance"])
             if r2.success and E_pid > 0:
                 out["saving_same_time_pct"] = 100 * (E_pid - r2.energy_J) / E_pid
     return out
@@ -1556,7 +1615,10 @@ def comparison_run(path: Any, params: Parameters, spec: OCPSpec) -> Any:
 
 
 # --- scenarios ----------------------------------------------------------------------------------
-VERIFY_KEYS = ["resim_tol", "mesh_check"]
+VERIFY_KEYS = ["resim_tol", "mesh_check", "mesh_tol"]
+#: [verification] mesh_tol: the largest relative energy change between N/2 and N intervals
+#: that counts as a converged mesh (the bundled scenarios: 1.7e-4 to 4e-4).
+MESH_TOL = 1e-2
 COMPARE_KEYS = ["simulation", "settling_band"]
 OCP_TABLES: dict[str, list[str]] = {
     "ocp": OCPSpec.keys(), "transcription": Transcription.keys(),
@@ -1597,6 +1659,8 @@ def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> di
     ver = dict(sc.tables.get("verification", {}))
     resim_tol = get_number(ver, "resim_tol", f"{where} [verification]", 1e-3, lo=0,
                            lo_open=True)
+    mesh_tol = get_number(ver, "mesh_tol", f"{where} [verification]", MESH_TOL, lo=0,
+                          lo_open=True)
     mesh_check = ver.get("mesh_check", True)
     if not isinstance(mesh_check, bool):
         raise InputError(f"{where} [verification] mesh_check = {mesh_check!r}: expected true or "
@@ -1612,7 +1676,7 @@ def load_ocp_scenario(source: Any, overrides: Sequence[str] | None = None) -> di
         raise InputError(f"{where} [ocp] guess = 'simulation' needs [compare] simulation = "
                          f"'<scenario>.toml'")
     return dict(scenario=sc, spec=spec, transcription=tr, codesign=cd, resim_tol=resim_tol,
-                mesh_check=mesh_check, compare=cmp_, param_overrides=pov)
+                mesh_check=mesh_check, mesh_tol=mesh_tol, compare=cmp_, param_overrides=pov)
 
 
 def _resolve_scenario(name: str, base: Any) -> Any:
@@ -1629,15 +1693,18 @@ def _resolve_scenario(name: str, base: Any) -> Any:
 
 def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult:
     """Run an optimise scenario end to end, as ``jetocp optimise`` does: solve, re-simulate,
-    mesh check, co-design grid and closed-loop comparison (in ``result.extras``).
+    mesh check, co-design grid and closed-loop comparison (in ``result.extras``), each
+    comparison judged against its tolerance (misses in ``result.extras['warnings']``).
 
     Raises :class:`SolverError` (result attached) if IPOPT fails or the re-simulated final
-    state misses the target by more than ``[verification] resim_tol``."""
+    state misses the target by more than ``[verification] resim_tol``; :class:`InputError`
+    for an impossible problem — decided before the closed-loop run, so the message names the
+    problem's own keys, not the comparison scenario's."""
     cfg = load_ocp_scenario(scenario, overrides)
     sc, spec, tr, cd = cfg["scenario"], cfg["spec"], cfg["transcription"], cfg["codesign"]
-    sim = None
-    if "path" in cfg["compare"]:
-        sim = comparison_run(cfg["compare"]["path"], sc.params, spec)
+    check_feasible(sc.params, spec, tr, cd)
+    check_ocp_memory(spec, tr, cd, cfg["mesh_check"])
+    sim, skipped = _comparison_sim(cfg, sc.params, spec)
     res = optimise_trajectory(sc.params, spec, tr, cd,
                               guess_sim=sim if spec.guess == "simulation" else None,
                               mesh_check=cfg["mesh_check"])
@@ -1652,24 +1719,113 @@ def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult
                           f"{res.status}); refine the mesh (transcription.N)", res)
     res.extras.update(scenario=sc.name, description=sc.description)
     if cd is not None and cd.grid_D1 > 0 and cd.grid_D2 > 0:
-        grid = codesign_grid(sc.params, spec, tr, cd)
-        g: dict[str, Any] = {"rows": grid["rows"], "best": grid["best"]}
-        if grid["best"] is not None:
-            g.update(codesign_objective=res.objective,
-                     grid_best_objective=grid["best"]["objective"],
-                     codesign_gain_vs_grid_pct=100 * (grid["best"]["objective"] - res.objective)
-                     / grid["best"]["objective"])
-        res.extras["codesign_grid"] = g
-    if sim is not None:
-        if spec.model == "jetpack_1d" and spec.start == "surface_rest" and spec.end == "hover":
-            res.extras["comparison"] = compare_with_simulation(
-                res, sim, band=cfg["compare"]["settling_band"])
-            res.extras["_sim"] = sim
-        else:
-            # the closed loop takes off from rest on the surface to a hover: any other start or
-            # end would compare different problems
-            res.extras["comparison_skipped"] = (
-                f"[compare] needs model = 'jetpack_1d', start = 'surface_rest', end = 'hover' "
-                f"(same start and end as the closed-loop take-off); this problem has "
-                f"{spec.model}, {spec.start} -> {spec.end}")
+        res.extras["codesign_grid"] = _judged_codesign_grid(res, codesign_grid(sc.params, spec,
+                                                                               tr, cd))
+    if skipped:
+        res.extras["comparison_skipped"] = skipped
+    elif sim is not None:
+        res.extras["comparison"] = compare_with_simulation(
+            res, sim, band=cfg["compare"]["settling_band"], resim_tol=cfg["resim_tol"])
+        res.extras["_sim"] = sim
+    res.extras["warnings"] = judge_verification(res, cfg["resim_tol"], cfg["mesh_tol"])
     return res
+
+
+def _comparable(spec: OCPSpec) -> bool:
+    """The closed loop takes off from rest on the surface to a hover (1D): the only problem it
+    can be compared with."""
+    return spec.model == "jetpack_1d" and spec.start == "surface_rest" and spec.end == "hover"
+
+
+def _comparison_sim(cfg: Mapping[str, Any], params: Parameters, spec: OCPSpec
+                    ) -> tuple[Any, str | None]:
+    """The closed-loop run of ``[compare]`` (None when there is none, or it cannot be flown:
+    then the reason). Only run when it is compared or is the initial guess. A run that fails
+    (bad input to it, or its integrator) costs the comparison only, not the optimisation —
+    except as the initial guess (``guess = 'simulation'``), which then cannot be made."""
+    path = cfg["compare"].get("path")
+    if path is None:
+        return None, None
+    if not _comparable(spec) and spec.guess != "simulation":
+        return None, _not_comparable(spec)
+    try:
+        sim = comparison_run(path, params, spec)
+    except (InputError, SolverError) as exc:
+        why = (f"the closed-loop run [compare] simulation = '{cfg['compare']['simulation']}', "
+               f"flown to z_f_m = {spec.z_f:g} with this problem's parameters, cannot be made: "
+               f"{exc}")
+        if spec.guess == "simulation":
+            raise type(exc)(f"[ocp] guess = 'simulation': {why}; use guess = 'smooth'") from None
+        return None, why
+    return sim, None if _comparable(spec) else _not_comparable(spec)
+
+
+def _not_comparable(spec: OCPSpec) -> str:
+    return (f"[compare] needs model = 'jetpack_1d', start = 'surface_rest', end = 'hover' (same "
+            f"start and end as the closed-loop take-off); this problem has {spec.model}, "
+            f"{spec.start} -> {spec.end}")
+
+
+def judge_verification(res: OCPResult, resim_tol: float, mesh_tol: float) -> list[str]:
+    """Judge every comparison of a verified result against its tolerance, in place (a boolean
+    and the tolerance beside each number), and return the warnings: the checks that missed
+    and the comparisons that could not be made."""
+    from .checks import judge, miss
+    v = res.verification
+    out: list[str] = []
+    chk = judge(res.resim_final_error, resim_tol)
+    v.update(resim_tolerance=resim_tol, resim_within_tolerance=chk["within_tolerance"])
+    m = v.get("mesh")
+    if m:
+        chk = judge(m["energy_rel_diff"], mesh_tol)
+        solved = all(st in _SOLVED for st in m["status"])
+        m.update(tolerance=mesh_tol, within_tolerance=chk["within_tolerance"] and solved)
+        if not solved:
+            out.append(f"mesh check: the N = {m['N'][0]} solve ended in {m['status'][0]}: the "
+                       f"energy is not verified on a second mesh")
+        elif not m["within_tolerance"]:
+            out.append(miss(f"mesh check: the energy changes between N = {m['N'][0]} and "
+                            f"N = {m['N'][1]} by", chk, "refine the mesh (transcription.N)"))
+    c = res.extras.get("comparison")
+    if c:
+        if not c["pid"]["settled"]:
+            out.append(f"vs PID: the closed-loop run does not settle within "
+                       f"{100 * c['pid']['settling_band']:g} % of z_f: its energy is that of "
+                       f"the whole run")
+        st = c.get("optimal_same_time")
+        if st and st.get("resim_within_tolerance") is False:
+            out.append(miss("same-duration comparison: its re-simulated final-state error",
+                            judge(st["resim_final_error"], resim_tol),
+                            "its energy is not verified; refine the mesh (transcription.N)"))
+        elif st and st["status"] not in _SOLVED:
+            out.append(f"same-duration comparison: {st['status']}: no same-duration saving")
+    g = res.extras.get("codesign_grid")
+    if g and g.get("within_tolerance") is False:
+        out.append(f"co-design vs grid: {g['message']}")
+    skipped = res.extras.get("comparison_skipped")
+    if skipped and res.spec is not None and _comparable(res.spec):
+        out.append(f"no closed-loop comparison: {skipped}")
+    return out
+
+
+#: IPOPT statuses counted as solved (TrajectoryProblem uses IPOPT's own success flag).
+_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def _judged_codesign_grid(res: OCPResult, grid: Mapping[str, Any]) -> dict[str, Any]:
+    """The co-design grid and, when a size of it solved, the continuous co-design optimum
+    against its best point (:func:`jetocp.sizing.grid_comparison`: no grid size may beat the
+    co-design by more than its tolerance)."""
+    g: dict[str, Any] = {"rows": grid["rows"], "best": grid["best"]}
+    best = grid["best"]
+    if best is not None:
+        n = sum(1 for r in grid["rows"] if r.get("status") in _SOLVED)
+        cmp_ = sizing.grid_comparison(res.objective, best["objective"],
+                                      f"best of {n} solved sizes of the grid", "co-design",
+                                      "transcription.tol too loose?")
+        g.update(codesign_objective=res.objective, grid_best_objective=best["objective"],
+                 codesign_gain_vs_grid_pct=100 * (best["objective"] - res.objective)
+                 / best["objective"],
+                 tolerance=cmp_["tolerance"], within_tolerance=cmp_["within_tolerance"],
+                 message=cmp_["message"])
+    return g

@@ -1102,9 +1102,16 @@ class SizingResult:
     def feasible(self) -> bool:
         return self.status == "optimal"
 
+    @property
+    def warnings(self) -> list[str]:
+        """The checks that missed their tolerance (result.json ``warnings``): the grid check."""
+        if self.grid_check.get("within_tolerance") is False:
+            return [f"size: grid check: {self.grid_check['message']}"]
+        return []
+
     def summary(self) -> dict[str, Any]:
         """Everything result.json holds (design, objective, active constraints, sensitivities,
-        grid check, infeasibility analysis)."""
+        grid check, infeasibility analysis, ``warnings``)."""
         d = self.design
         q = self.quantities
         out: dict[str, Any] = {
@@ -1124,7 +1131,7 @@ class SizingResult:
                               "unit": _VAR_UNITS[v]} for v in self.options.variables},
             "quantities": q, "sensitivities": self.sensitivities,
             "grid_check": self.grid_check, "iterations": self.iterations,
-            "seconds": self.seconds,
+            "seconds": self.seconds, "warnings": self.warnings,
         }
         if self.infeasibility is not None:
             out["infeasibility"] = self.infeasibility
@@ -1521,6 +1528,30 @@ def _sensitivities(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: flo
     return out
 
 
+#: A grid point may beat the NLP optimum by this much (relative) before the check misses:
+#: IPOPT's tolerance on a scaled objective, not a discretisation error.
+GRID_CHECK_TOL = 1e-7
+
+
+def grid_comparison(obj: float, best: float, what: str, name: str = "NLP",
+                    hint: str = "nlp.tol too loose?") -> dict[str, Any]:
+    """The optimum ``obj`` of a continuous problem (``name``) against the best point ``best`` of
+    a grid of the same problem: no grid point may beat it by more than :data:`GRID_CHECK_TOL`,
+    relative. The record of :func:`jetocp.checks.judge` (the value is how much the grid beats
+    it) with the gap, ``agrees`` (= within tolerance) and the printed message."""
+    from .checks import judge, verdict
+    gap = (best - obj) / abs(obj)
+    check = judge(-gap, GRID_CHECK_TOL)
+    check["within_tolerance"] = agrees = bool(best >= obj * (1 - GRID_CHECK_TOL))
+    msg = (f"{what}: {best:.6g} vs {name} {obj:.6g} ({100 * gap:+.4f} %): "
+           + (f"the {name} optimum is not beaten" if agrees else
+              f"A GRID POINT BEATS THE {name}: it stopped at a local optimum or short of one "
+              f"({hint})")
+           + f" ({verdict(check)}, relative)")
+    return {"best_objective": best, "relative_gap": gap, "agrees": agrees,
+            "tolerance": GRID_CHECK_TOL, "within_tolerance": agrees, "message": msg}
+
+
 def _grid_check(params: Parameters, g: Grid, cs: Sequence[Constraint], opts: NLPOptions,
                 design: Mapping[str, float], obj: float, progress: bool
                 ) -> tuple[dict[str, Any], SweepResult]:
@@ -1537,26 +1568,21 @@ def _grid_check(params: Parameters, g: Grid, cs: Sequence[Constraint], opts: NLP
                                   z)[opts.objective]) for z in fine.altitudes]
         val = np.max(vals, axis=0) if opts.aggregate == "max" else np.mean(vals, axis=0)
     n_feas = int(feas.sum())
-    rel_tol = 1e-7
     if n_feas:
         v = np.where(feas, val, np.inf)
         i, j = np.unravel_index(np.argmin(v), v.shape)
-        best = float(v[i, j])
-        agrees = best >= obj * (1 - rel_tol)
-        gap = (best - obj) / abs(obj)
-        msg = (f"best of {n_feas} feasible points on a {fine.shape[0]}×{fine.shape[1]} grid: "
-               f"{best:.6g} vs NLP {obj:.6g} ({100 * gap:+.4f} %): "
-               + ("the NLP optimum is not beaten" if agrees else
-                  "A GRID POINT BEATS THE NLP: the NLP found a local optimum"))
-        d = {"grid_shape": list(fine.shape), "n_feasible": n_feas, "best_objective": best,
+        d = {"grid_shape": list(fine.shape), "n_feasible": n_feas,
              "best_D1_m": float(fine.D1[i]), "best_D2_m": float(fine.D2[j]),
-             "relative_gap": gap, "agrees": bool(agrees), "message": msg}
+             **grid_comparison(obj, float(v[i, j]),
+                               f"best of {n_feas} feasible points on a {fine.shape[0]}×"
+                               f"{fine.shape[1]} grid")}
     else:
         d = {"grid_shape": list(fine.shape), "n_feasible": 0, "agrees": True,
+             "tolerance": GRID_CHECK_TOL, "within_tolerance": None,
              "message": f"no feasible point on the {fine.shape[0]}×{fine.shape[1]} grid (the "
-                        f"feasible set is thinner than the grid spacing)"}
+                        f"feasible set is thinner than the grid spacing): no comparison"}
     if not d["agrees"]:
-        warnings.warn("jetocp size: " + d["message"], RuntimeWarning, stacklevel=3)
+        warnings.warn("jetocp size: " + d["message"], RuntimeWarning, stacklevel=4)
     return d, sw
 
 

@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from ..checks import print_warnings, verdict
 from ..cli import add_scenario_args
 from ..errors import InputError
 from ..ocp import load_ocp_scenario, optimise
@@ -65,12 +66,15 @@ def _print(res: Any, out: Path) -> None:
     print(f"  final time    {res.final_time_s:12.4f} s")
     print(f"  peak flow     {res.peak_mass_flow_kg_s:12.3f} kg/s")
     print(f"  peak power    {res.peak_power_W:12.1f} W")
-    print(f"  re-simulated final-state error {res.resim_final_error:.2e} (SI units)")
-    mesh = res.verification.get("mesh")
+    v = res.verification
+    print(f"  re-simulated final-state error {res.resim_final_error:.2e} (SI units), "
+          f"{_verdict(v['resim_within_tolerance'], v['resim_tolerance'])}")
+    mesh = v.get("mesh")
     if mesh:
         print(f"  mesh check: N = {mesh['N'][0]} -> {mesh['energy_J'][0]:.1f} J, N = "
               f"{mesh['N'][1]} -> {mesh['energy_J'][1]:.1f} J "
-              f"({100 * mesh['energy_rel_diff']:.3f} %)")
+              f"({100 * mesh['energy_rel_diff']:.3f} %, "
+              f"{_verdict(mesh['within_tolerance'], mesh['tolerance'])} relative)")
     if res.design:
         d = res.design
         print(f"  design: D1 = {d['D1_m']:.5f} m, D2 = {d['D2_m']:.5f} m, n = {d['n_nozzles']}; "
@@ -80,17 +84,27 @@ def _print(res: Any, out: Path) -> None:
         b = g["best"]
         print(f"  grid best: D1 = {b['D1_m']:.4f} m, D2 = {b['D2_m']:.4f} m, n = {b['n_nozzles']}"
               f" -> {b['objective']:.1f} (co-design {g['codesign_gain_vs_grid_pct']:.2f} % "
-              f"better)")
+              f"better, {_verdict(g['within_tolerance'], g['tolerance'])} relative)")
     c = res.extras.get("comparison")
     if c and c["saving_pct"] is not None:
         line = (f"  vs PID ({c['pid']['scenario']}): energy {c['pid']['energy_J']:.0f} J over "
                 f"{c['pid']['time_s']:.2f} s"
                 + ("" if c["pid"]["settled"] else " (NOT settled at the target: whole run)")
                 + f" -> optimal {c['optimal']['energy_J']:.0f} J ({c['saving_pct']:.1f} % saved)")
+        st = c.get("optimal_same_time", {})
         if "saving_same_time_pct" in c:
-            line += (f"; same duration: {c['optimal_same_time']['energy_J']:.0f} J "
-                     f"({c['saving_same_time_pct']:.1f} % saved)")
+            line += (f"; same duration: {st['energy_J']:.0f} J "
+                     f"({c['saving_same_time_pct']:.1f} % saved; re-simulated final-state "
+                     f"error {st['resim_final_error']:.2e}, "
+                     f"{_verdict(st['resim_within_tolerance'], st['resim_tolerance'])})")
+        elif st:
+            line += f"; same duration: not solved ({st['status']})"
         print(line)
     if res.extras.get("comparison_skipped"):
         print(f"  no closed-loop comparison: {res.extras['comparison_skipped']}")
     print(f"  wrote {out}/")
+    print_warnings(res.extras.get("warnings", []))
+
+
+def _verdict(ok: bool, tol: float) -> str:
+    return verdict({"within_tolerance": ok, "tolerance": tol})

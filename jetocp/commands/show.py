@@ -44,7 +44,8 @@ def _resolve_optimise(path: Path, overrides: list[str]) -> tuple[Any, dict[str, 
                               "transcription": dataclasses.asdict(cfg["transcription"])}
     if cfg.get("codesign") is not None:
         tables["codesign"] = dataclasses.asdict(cfg["codesign"])
-    tables["verification"] = {"resim_tol": cfg["resim_tol"], "mesh_check": cfg["mesh_check"]}
+    tables["verification"] = {"resim_tol": cfg["resim_tol"], "mesh_check": cfg["mesh_check"],
+                              "mesh_tol": cfg["mesh_tol"]}
     if cfg.get("compare"):
         tables["compare"] = {k: (str(v) if isinstance(v, Path) else v)
                              for k, v in cfg["compare"].items()}

@@ -39,10 +39,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, cfg: dict) -> int:
+    import warnings
+    from ..checks import print_warnings
     from ..output import atomic_dir, write_json
     from ..sizing import size
     sc = cfg["scenario"]
-    res = size(sc.params, cfg["grid"], cfg["constraints"], cfg["nlp"], progress=True)
+    with warnings.catch_warnings():
+        # a missed grid check is printed as a jetocp warning below, not as Python's
+        warnings.filterwarnings("ignore", message="jetocp size:", category=RuntimeWarning)
+        res = size(sc.params, cfg["grid"], cfg["constraints"], cfg["nlp"], progress=True)
     summary = res.summary()
     summary["scenario"] = sc.name
     summary["description"] = sc.description
@@ -62,6 +67,7 @@ def _run(args: argparse.Namespace, cfg: dict) -> int:
         for a in res.active_constraints:
             print(f"  active {a['name']}: multiplier {a['multiplier']:.6g}")
         print(f"  wrote {out}/result.json")
+        print_warnings(res.warnings)
         return 0
     inf = res.infeasibility or {}
     print(f"  constraints that cannot be met together: {', '.join(inf.get('conflicting', []))}")

@@ -142,7 +142,8 @@ def _run(args: argparse.Namespace, cfg: dict[str, Any], figures: bool) -> int:
     summary = res.summary()
     summary["scenario"] = sc.name
     summary["description"] = sc.description
-    optimum, label = _optimum(sc.params, cfg, summary)
+    optimum, label = _optimum(sc.params, cfg, summary, res)
+    summary["warnings"] = _warnings(summary)
     out = Path(args.out) if args.out else Path("results") / sc.name
     with atomic_dir(out) as tmp:
         res.to_csv(tmp / "grid.csv", progress=True)
@@ -152,19 +153,34 @@ def _run(args: argparse.Namespace, cfg: dict[str, Any], figures: bool) -> int:
             res.plot(tmp / "figures", cfg["figures"], formats=cfg["formats"], optimum=optimum,
                      optimum_label=label)
     print_summary(summary, out, figures=figures)
+    from ..checks import print_warnings
+    print_warnings(summary["warnings"])
     return 0
 
 
-def _optimum(params: Any, cfg: dict[str, Any], summary: dict[str, Any]
+def _warnings(summary: dict[str, Any]) -> list[str]:
+    """The checks of the sweep that missed their tolerance (summary.json ``warnings``)."""
+    gc = summary.get("nlp", {}).get("grid_check", {})
+    if gc.get("within_tolerance") is False:
+        return [f"sweep: NLP vs grid: {gc['message']}"]
+    return []
+
+
+def _optimum(params: Any, cfg: dict[str, Any], summary: dict[str, Any], sw: Any
              ) -> tuple[tuple[float, float] | None, str]:
     """The NLP optimum over the grid's box (or its least-violating design) to mark on the maps;
-    recorded in the summary. A solver failure only leaves the mark out (the sweep stands)."""
+    recorded in the summary with its comparison against the best feasible grid point. A solver
+    failure only leaves the mark out (the sweep stands)."""
+    import warnings
     from dataclasses import replace
     from ..errors import SolverError
     from ..sizing import size
     try:
-        r = size(params, cfg["grid"], cfg["constraints"],
-                 replace(cfg["nlp"], sensitivities=False, check_grid_n=60))
+        with warnings.catch_warnings():
+            # its own grid check is judged below (and printed as a jetocp warning)
+            warnings.filterwarnings("ignore", message="jetocp size:", category=RuntimeWarning)
+            r = size(params, cfg["grid"], cfg["constraints"],
+                     replace(cfg["nlp"], sensitivities=False, check_grid_n=60))
     except SolverError as exc:
         summary["nlp"] = {"status": "failed", "message": str(exc)}
         return None, ""
@@ -173,8 +189,29 @@ def _optimum(params: Any, cfg: dict[str, Any], summary: dict[str, Any]
         return None, ""
     summary["nlp"] = {"status": r.status, "D1_m": r.design["D1"], "D2_m": r.design["D2"],
                       "pump_power_W": r.quantities["pump_power_W"], "message": r.message()}
+    if r.status == "optimal":
+        summary["nlp"]["grid_check"] = _nlp_vs_grid(r, sw)
     label = "NLP optimum" if r.status == "optimal" else "least-violating design"
     return (r.design["D1"], r.design["D2"]), label
+
+
+def _nlp_vs_grid(r: Any, sw: Any) -> dict[str, Any]:
+    """The NLP optimum against the best feasible point of this sweep's grid when both solve the
+    same problem (D1, D2 only, the objective at the design altitude, the grid inside the NLP's
+    box), else the NLP's own check grid (jetocp.sizing.grid_comparison: no grid point may beat
+    the NLP by more than its tolerance)."""
+    from ..sizing import grid_comparison
+    o = r.options
+    (lo1, hi1), (lo2, hi2) = o.bounds["D1"], o.bounds["D2"]
+    same = (o.variables == ("D1", "D2") and o.aggregate == "design"
+            and lo1 <= sw.D1[0] and sw.D1[-1] <= hi1 and lo2 <= sw.D2[0] and sw.D2[-1] <= hi2)
+    best = sw.best(o.objective) if same else None
+    if best is None:
+        return dict(r.grid_check, grid="the NLP's own check grid")
+    n1, n2 = sw.grid.shape
+    return dict(grid_comparison(r.objective_value, best[o.objective],
+                                f"best of {int(sw.feasible.sum())} feasible points of this "
+                                f"{n1}×{n2} grid"), grid="this sweep's grid")
 
 
 def print_summary(s: dict[str, Any], out: Path, figures: bool = True) -> None:
@@ -205,6 +242,8 @@ def print_summary(s: dict[str, Any], out: Path, figures: bool = True) -> None:
               f"({pw['prose_minus_formulas_percent']:+.1f} %)")
     if "nlp" in s:
         print(f"  NLP over the box: {s['nlp']['message']}")
+        if "grid_check" in s["nlp"]:
+            print(f"  NLP vs grid: {s['nlp']['grid_check']['message']}")
     print(f"  wrote {out}/grid.csv, summary.json" + (", figures/" if figures else ""))
 
 
