@@ -164,6 +164,9 @@ CHAPTER5: tuple[Constraint, ...] = (
 
 _CONSTRAINT_KEYS = ("quantity", "max", "min", "enabled", "ref")
 
+#: A point meets a constraint when its normalised margin is at most this (rounding).
+FEASIBLE_TOL = 1e-9
+
 
 def constraints_from_spec(spec: Mapping[str, Any] | Sequence[Constraint] | None,
                           where: str = "[constraints]") -> list[Constraint]:
@@ -523,7 +526,7 @@ class SweepResult:
     margins: dict[str, np.ndarray]            # constraint -> worst normalised margin over altitudes
     evaluator: str = "casadi-vm"
     seconds: float = 0.0
-    tol: float = 1e-9
+    tol: float = FEASIBLE_TOL
 
     @property
     def D1(self) -> np.ndarray:
@@ -880,7 +883,8 @@ def check_sweep_memory(grid: Grid, n_constraints: int, *, csv: bool = False,
 
 def sweep(params: Parameters, grid: Grid | Mapping[str, Any] | None = None,
           constraints: Sequence[Constraint] | Mapping[str, Any] | None = None, *,
-          compile: bool | str = "auto", progress: bool = True, tol: float = 1e-9) -> SweepResult:
+          compile: bool | str = "auto", progress: bool = True, tol: float = FEASIBLE_TOL
+          ) -> SweepResult:
     """Evaluate every quantity of :data:`QUANTITIES` over a D1 × D2 grid at hover.
 
     ``grid``: a :class:`Grid` or a ``[grid]`` table (default: Appendix B's D1 0.08:0.01:0.15 ×

@@ -202,17 +202,44 @@ def _finite_point(params: Parameters, z: float, v: float, mdot: float, alpha: fl
         raise InputError(f"altitude = {z:g} m, speed = {v:g} m/s, D1 = {params.jetpack.D1:g} m, "
                          f"D2 = {params.jetpack.D2:g} m: the operating point is not finite "
                          f"({bad[0]}); expected physically sized inputs")
-    # The point exists physically but this system may not reach it: say so, don't hide it.
-    notes = []
-    if mdot > params.hydraulics.mdot_max:
-        notes.append(f"needs {mdot:.1f} kg/s > hydraulics.mdot_max = "
-                     f"{params.hydraulics.mdot_max:g} kg/s: beyond the pump")
-    if z > params.hydraulics.L:
-        notes.append(f"altitude {z:g} m > hose length hydraulics.L = {params.hydraulics.L:g} m: "
-                     f"the hose cannot reach")
-    op["within_limits"] = not notes
-    op["notes"] = notes
+    op.update(_actuator_limits(params, z, mdot, alpha))
+    op.update(_sizing_conditions(op))
     return op
+
+
+def _actuator_limits(params: Parameters, z: float, mdot: float, alpha: float
+                     ) -> dict[str, Any]:
+    """The point exists physically but this system may not reach it: the pump's flow, the
+    hose's length, the nozzle's angle. ``within_actuator_limits`` (and ``within_limits``, the
+    same verdict) with the conditions checked and failed; ``notes`` say why, in words."""
+    h, j = params.hydraulics, params.jetpack
+    checks = [
+        (f"mass flow <= hydraulics.mdot_max = {h.mdot_max:g} kg/s", mdot <= h.mdot_max,
+         f"needs {mdot:.1f} kg/s > hydraulics.mdot_max = {h.mdot_max:g} kg/s: beyond the pump"),
+        (f"altitude <= hose length hydraulics.L = {h.L:g} m", z <= h.L,
+         f"altitude {z:g} m > hose length hydraulics.L = {h.L:g} m: the hose cannot reach"),
+        (f"thrust angle |alpha| <= jetpack.alpha_max = {math.degrees(j.alpha_max):g} deg",
+         abs(alpha) <= j.alpha_max,
+         f"thrust angle {math.degrees(alpha):.2f} deg > jetpack.alpha_max = "
+         f"{math.degrees(j.alpha_max):g} deg: beyond the nozzle"),
+    ]
+    failed = [name for name, ok, _ in checks if not ok]
+    return {"within_actuator_limits": not failed, "within_limits": not failed,
+            "actuator_limits": {"checked": [c[0] for c in checks], "failed": failed},
+            "notes": [why for _, ok, why in checks if not ok]}
+
+
+def _sizing_conditions(op: dict[str, Any]) -> dict[str, Any]:
+    """The five conditions of Chapter 5 (jetocp.sizing.CHAPTER5: jet and hose velocity, weight
+    ratio, absolute pump pressure, Reynolds number) judged at this operating point, the way the
+    sweep judges a grid point: ``meets_sizing_conditions`` with the conditions checked and
+    failed. Design guidelines, not limits of the pack: a miss is reported, not a warning."""
+    from .sizing import CHAPTER5, FEASIBLE_TOL
+    checked = [f"{c.label()} ({c.ref})" for c in CHAPTER5]
+    failed = [lab for c, lab in zip(CHAPTER5, checked)
+              if max(c.margins(op[c.quantity])) > FEASIBLE_TOL]
+    return {"meets_sizing_conditions": not failed,
+            "sizing_conditions": {"checked": checked, "failed": failed}}
 
 
 def hover_point(params: Parameters, z: float) -> dict[str, Any]:

@@ -77,4 +77,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {label:<{width}} {txt:>14}  {unit}")
     for note in op["notes"]:
         print(f"  warning: {note}")
+    # the two verdicts apart: what the pack cannot do vs the design guidelines of Chapter 5
+    for title, key, table in (("actuator and hose limits", "within_actuator_limits",
+                               "actuator_limits"),
+                              ("Chapter-5 sizing conditions", "meets_sizing_conditions",
+                               "sizing_conditions")):
+        print(f"  {title} ({key}): {'all met' if op[key] else 'NOT met'}")
+        for cond in op[table]["checked"]:
+            print(f"    {'FAILS' if cond in op[table]['failed'] else 'met':<6} {cond}")
     return 0
