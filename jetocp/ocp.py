@@ -17,6 +17,7 @@ Time is normalised: τ = t/T ∈ [0, 1], so a free final time T is one more deci
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import math
@@ -746,6 +747,40 @@ def _unit_suffix(u: str) -> str:
 
 
 # ---------------------------------------------------------------------------------------------
+class _IterationProgress(ca.Callback):
+    """IPOPT's iteration callback: advances ``bar`` (a :class:`jetocp.output.Progress`, set for
+    the duration of one solve, or None) once per iteration, so a long solve shows it is
+    working. It only observes: the iterates are not changed and IPOPT is never stopped."""
+
+    def __init__(self, nlp: Mapping[str, Any]):
+        ca.Callback.__init__(self)
+        self._n = {"x": nlp["x"].shape[0], "lam_x": nlp["x"].shape[0], "g": nlp["g"].shape[0],
+                   "lam_g": nlp["g"].shape[0], "lam_p": nlp["p"].shape[0], "f": 1}
+        self.bar: Any = None
+        self.construct("ipopt_iterations", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "ret"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        n = self._n.get(ca.nlpsol_out(i))
+        return ca.Sparsity.dense(n) if n is not None else ca.Sparsity(0, 0)
+
+    def eval(self, arg: Any) -> list[int]:
+        if self.bar is not None:
+            self.bar.update(1)
+        return [0]
+
+
 #: Peak bytes per evaluation point of the dynamics (a collocation point or an RK4 stage) of a
 #: built and solved NLP — the expanded graph, its derivatives and IPOPT's KKT factor — by model
 #: dimension. Measured (VmHWM of the process, tests' scenarios, degree 1-9, N 30-5000):
@@ -801,6 +836,7 @@ class TrajectoryProblem:
         check_ocp_memory(self.spec, self.tr)
         self.model = _augmented(params, self.spec.model)
         self._solvers: dict[bool, Any] = {}
+        self._iterations: _IterationProgress | None = None
         self._signal_maps: tuple[ca.Function, ca.Function] | None = None
         t0 = time.perf_counter()
         self._build()
@@ -1049,6 +1085,9 @@ class TrajectoryProblem:
                          "ipopt.warm_start_slack_bound_push": 1e-9,
                          "ipopt.warm_start_slack_bound_frac": 1e-9,
                          "ipopt.warm_start_mult_bound_push": 1e-9})
+        if self._iterations is None:      # one counter for both solvers, kept alive here
+            self._iterations = _IterationProgress(self._nlp)
+        opts["iteration_callback"] = self._iterations
         S = ca.nlpsol("ocp", "ipopt", self._nlp, opts)
         self._solvers[kind] = S
         return S
@@ -1198,11 +1237,13 @@ class TrajectoryProblem:
     def solve(self, params: Parameters | None = None, spec: OCPSpec | None = None,
               codesign: CodesignSpec | None = None, warm: "OCPResult | None" = None,
               guess_sim: Any = None, raise_on_failure: bool = False,
-              verify: bool = True) -> OCPResult:
+              verify: bool = True, progress: bool = False) -> OCPResult:
         """Solve (or re-solve with new numbers). ``warm``: a previous result whose primal and
         dual values start a warm-started IPOPT. ``guess_sim``: a simulation result (``.t``,
-        ``.signals``) used as the initial guess. Failure is reported in the result's ``status``
-        (or raised as :class:`SolverError` with ``raise_on_failure``)."""
+        ``.signals``) used as the initial guess. ``progress``: IPOPT's iterations on a progress
+        line (:class:`jetocp.output.Progress`, on stderr once the solve lasts over a second).
+        Failure is reported in the result's ``status`` (or raised as :class:`SolverError` with
+        ``raise_on_failure``)."""
         params = params or self.params
         spec = spec or self.spec
         cd = codesign if codesign is not None else self.codesign
@@ -1225,18 +1266,19 @@ class TrajectoryProblem:
             start = "initial guess"
         t0 = time.perf_counter()
         S = self._make_solver("primary")
-        sol = S(**args)
-        st = S.stats()
-        if not st.get("success", False):
-            # one retry from the initial guess with IPOPT's default start
-            if guess is None:
-                guess = self._guess(params, spec, cd, guess_sim)
-            args = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
-            args["x0"] = guess
-            S = self._make_solver("fallback")
+        with self._progress(progress):
             sol = S(**args)
             st = S.stats()
-            start += "; retried with IPOPT's default start"
+            if not st.get("success", False):
+                # one retry from the initial guess with IPOPT's default start
+                if guess is None:
+                    guess = self._guess(params, spec, cd, guess_sim)
+                args = {k: v for k, v in args.items() if k not in ("lam_x0", "lam_g0")}
+                args["x0"] = guess
+                S = self._make_solver("fallback")
+                sol = S(**args)
+                st = S.stats()
+                start += "; retried with IPOPT's default start"
         wall = time.perf_counter() - t0
         res = self._result(sol, st, wall, params, spec, cd)
         res.verification["ipopt_start"] = start
@@ -1245,6 +1287,21 @@ class TrajectoryProblem:
         if raise_on_failure and not res.success:
             raise SolverError(f"IPOPT: {res.status} after {res.iterations} iterations", res)
         return res
+
+    @contextlib.contextmanager
+    def _progress(self, on: bool) -> Any:
+        """IPOPT's iterations on a Progress line for the solve in the block (when ``on``)."""
+        if not on:
+            yield
+            return
+        from .output import Progress
+        with Progress(self.tr.max_iter, f"IPOPT iterations (N = {self.tr.N}, at most "
+                                        f"{self.tr.max_iter})") as bar:
+            self._iterations.bar = bar
+            try:
+                yield
+            finally:
+                self._iterations.bar = None
 
     def sweep(self, key: str, values: Sequence[float], warm: "OCPResult | None" = None,
               verify: bool = False) -> list[OCPResult]:
@@ -1407,10 +1464,11 @@ def resimulate(res: OCPResult, rtol: float = 1e-11, atol: float = 1e-11,
 def optimise_trajectory(params: Parameters, spec: OCPSpec | None = None,
                         transcription: Transcription | None = None,
                         codesign: CodesignSpec | None = None, guess_sim: Any = None,
-                        mesh_check: bool = True) -> OCPResult:
+                        mesh_check: bool = True, progress: bool = False) -> OCPResult:
     """Build, solve, verify (re-simulation and a second mesh of N/2 intervals); raise
     :class:`SolverError` if IPOPT did not converge. For co-design with several nozzle counts
-    the best count is returned and the others are listed in ``verification['nozzles']``."""
+    the best count is returned and the others are listed in ``verification['nozzles']``.
+    ``progress``: IPOPT's iterations of each solve on a progress line."""
     spec = spec or OCPSpec()
     tr = transcription or Transcription()
     if codesign is not None and len(codesign.nozzles) > 1:
@@ -1419,7 +1477,7 @@ def optimise_trajectory(params: Parameters, spec: OCPSpec | None = None,
             pn = params.override({"jetpack.n_nozzles": n})
             try:
                 r = optimise_trajectory(pn, spec, tr, codesign.replace(nozzles=(n,)), guess_sim,
-                                        mesh_check)
+                                        mesh_check, progress)
             except (SolverError, InputError) as exc:
                 table.append({"n_nozzles": n, "status": str(exc)})
                 continue
@@ -1434,8 +1492,9 @@ def optimise_trajectory(params: Parameters, spec: OCPSpec | None = None,
         return best
     if codesign is not None:
         params = _codesign_start(params, codesign)
+    _announce_build(spec, tr, progress)
     prob = TrajectoryProblem(params, spec, tr, codesign)
-    res = prob.solve(guess_sim=guess_sim)
+    res = prob.solve(guess_sim=guess_sim, progress=progress)
     res.extras["_problem"] = prob          # for re-solves of the same NLP (same-time comparison)
     if not res.success:
         raise SolverError(f"IPOPT did not converge: {res.status} after {res.iterations} "
@@ -1443,13 +1502,27 @@ def optimise_trajectory(params: Parameters, spec: OCPSpec | None = None,
     if mesh_check:
         tr2 = tr.replace(N=max(2, tr.N // 2))
         r2 = TrajectoryProblem(params, spec, tr2, codesign).solve(guess_sim=guess_sim,
-                                                                    verify=False)
+                                                                    verify=False,
+                                                                    progress=progress)
         res.verification["mesh"] = {
             "N": [tr2.N, tr.N], "energy_J": [r2.energy_J, res.energy_J],
             "final_time_s": [r2.final_time_s, res.final_time_s],
             "status": [r2.status, res.status],
             "energy_rel_diff": abs(r2.energy_J - res.energy_J) / res.energy_J}
     return res
+
+
+#: Building an NLP estimated to need more memory than this takes seconds or more (1D: N ≈ 250
+#: at degree 3, 3D: N ≈ 40): say so before the silent build.
+_ANNOUNCE_BUILD_BYTES = 100e6
+
+
+def _announce_build(spec: OCPSpec, tr: Transcription, progress: bool) -> None:
+    if progress and ocp_memory(spec, tr) >= _ANNOUNCE_BUILD_BYTES:
+        import sys
+        print(f"jetocp optimise: building the NLP ({spec.model}, N = {tr.N} intervals, "
+              f"{tr.method}); a large transcription takes a while...", file=sys.stderr,
+              flush=True)
 
 
 def _codesign_start(params: Parameters, cd: CodesignSpec) -> Parameters:
@@ -1484,11 +1557,20 @@ def sizing_ok(params: Parameters, z: float, cd: CodesignSpec) -> tuple[bool, lis
     return not fails, fails
 
 
-def codesign_grid(params: Parameters, spec: OCPSpec, tr: Transcription, cd: CodesignSpec
-                  ) -> dict[str, Any]:
+def codesign_grid(params: Parameters, spec: OCPSpec, tr: Transcription, cd: CodesignSpec,
+                  progress: bool = False) -> dict[str, Any]:
     """Solve the trajectory on a grid of sizes (D1 × D2, each nozzle count) that meet the sizing
     conditions at the final hover; one built problem per nozzle count, re-solved per size with
-    D1, D2 fixed by their bounds. Returns the table and the best point."""
+    D1, D2 fixed by their bounds. Returns the table and the best point. ``progress``: the
+    sizes done on a progress line."""
+    from .output import Progress
+    with Progress(len(cd.nozzles) * cd.grid_D1 * cd.grid_D2, "co-design grid") \
+            if progress else contextlib.nullcontext() as bar:
+        return _codesign_grid(params, spec, tr, cd, bar)
+
+
+def _codesign_grid(params: Parameters, spec: OCPSpec, tr: Transcription, cd: CodesignSpec,
+                   bar: Any) -> dict[str, Any]:
     rows: list[dict[str, Any]] = []
     best = None
     for n in cd.nozzles:
@@ -1497,6 +1579,8 @@ def codesign_grid(params: Parameters, spec: OCPSpec, tr: Transcription, cd: Code
         prev = None
         for D1 in np.linspace(cd.D1_min, cd.D1_max, cd.grid_D1):
             for D2 in np.linspace(cd.D2_min, cd.D2_max, cd.grid_D2):
+                if bar is not None:
+                    bar.update(1)
                 row: dict[str, Any] = dict(n_nozzles=n, D1_m=float(D1), D2_m=float(D2))
                 if D2 >= D1:
                     row["status"] = "D2 >= D1"
@@ -1541,7 +1625,7 @@ def settling_time(t: np.ndarray, z: np.ndarray, z_f: float, band: float = 0.02) 
 
 
 def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02,
-                            resim_tol: float = 1e-3) -> dict[str, Any]:
+                            resim_tol: float = 1e-3, progress: bool = False) -> dict[str, Any]:
     """The optimal take-off beside a closed-loop run (``sim.t``, ``sim.signals`` with ``z_m``,
     ``mdot_kg_s``, ``pump_power_W``) that flies to the same hover.
 
@@ -1575,9 +1659,11 @@ def compare_with_simulation(res: OCPResult, sim: Any, band: float = 0.02,
         prob = res.extras.get("_problem")
         try:
             if prob is not None and prob.codesign is None:
-                r2 = prob.solve(params=res.params, spec=fixed, verify=True)   # no second build
+                r2 = prob.solve(params=res.params, spec=fixed, verify=True,    # no second build
+                                progress=progress)
             else:
-                r2 = TrajectoryProblem(res.params, fixed, res.transcription).solve(verify=True)
+                r2 = TrajectoryProblem(res.params, fixed, res.transcription).solve(
+                    verify=True, progress=progress)
         except InputError as exc:
             out["optimal_same_time"] = {"status": f"rejected: {exc}"}
         else:
@@ -1691,7 +1777,8 @@ def _resolve_scenario(name: str, base: Any) -> Any:
                      f"the scenario and in scenarios/)")
 
 
-def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult:
+def optimise(scenario: Any, overrides: Sequence[str] | None = None,
+             progress: bool = False) -> OCPResult:
     """Run an optimise scenario end to end, as ``jetocp optimise`` does: solve, re-simulate,
     mesh check, co-design grid and closed-loop comparison (in ``result.extras``), each
     comparison judged against its tolerance (misses in ``result.extras['warnings']``).
@@ -1699,7 +1786,8 @@ def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult
     Raises :class:`SolverError` (result attached) if IPOPT fails or the re-simulated final
     state misses the target by more than ``[verification] resim_tol``; :class:`InputError`
     for an impossible problem — decided before the closed-loop run, so the message names the
-    problem's own keys, not the comparison scenario's."""
+    problem's own keys, not the comparison scenario's. ``progress``: IPOPT's iterations and
+    the co-design grid on progress lines (stderr)."""
     cfg = load_ocp_scenario(scenario, overrides)
     sc, spec, tr, cd = cfg["scenario"], cfg["spec"], cfg["transcription"], cfg["codesign"]
     check_feasible(sc.params, spec, tr, cd)
@@ -1707,7 +1795,7 @@ def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult
     sim, skipped = _comparison_sim(cfg, sc.params, spec)
     res = optimise_trajectory(sc.params, spec, tr, cd,
                               guess_sim=sim if spec.guess == "simulation" else None,
-                              mesh_check=cfg["mesh_check"])
+                              mesh_check=cfg["mesh_check"], progress=progress)
     err = res.resim_final_error
     if err is None or not math.isfinite(err) or err > cfg["resim_tol"]:
         why = res.verification.get("resim_message")
@@ -1719,13 +1807,14 @@ def optimise(scenario: Any, overrides: Sequence[str] | None = None) -> OCPResult
                           f"{res.status}); refine the mesh (transcription.N)", res)
     res.extras.update(scenario=sc.name, description=sc.description)
     if cd is not None and cd.grid_D1 > 0 and cd.grid_D2 > 0:
-        res.extras["codesign_grid"] = _judged_codesign_grid(res, codesign_grid(sc.params, spec,
-                                                                               tr, cd))
+        res.extras["codesign_grid"] = _judged_codesign_grid(
+            res, codesign_grid(sc.params, spec, tr, cd, progress))
     if skipped:
         res.extras["comparison_skipped"] = skipped
     elif sim is not None:
         res.extras["comparison"] = compare_with_simulation(
-            res, sim, band=cfg["compare"]["settling_band"], resim_tol=cfg["resim_tol"])
+            res, sim, band=cfg["compare"]["settling_band"], resim_tol=cfg["resim_tol"],
+            progress=progress)
         res.extras["_sim"] = sim
     res.extras["warnings"] = judge_verification(res, cfg["resim_tol"], cfg["mesh_tol"])
     return res

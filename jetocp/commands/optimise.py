@@ -40,7 +40,7 @@ def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / Path(args.scenario).stem
     _check_out(out)          # before solving: a bad --out should not cost the solve first
-    res = optimise(args.scenario, args.overrides)
+    res = optimise(args.scenario, args.overrides, progress=True)
     res.write(str(out), figures=not args.no_figures)
     _print(res, out)
     return 0
