@@ -275,7 +275,8 @@ class Grid:
                 raise InputError(f"grid check altitude {v!r}: expected a finite altitude >= 0 m")
         object.__setattr__(self, "check_altitudes_m", tuple(sorted(set(cz))))
         if self.D1.size * self.D2.size > 50_000_000:
-            raise InputError(f"grid {self.D1.size} × {self.D2.size}: more than 5e7 points")
+            raise InputError(f"grid {self.D1.size} × {self.D2.size}: more than 5e7 points "
+                             f"({self.D1.size * self.D2.size:.3g}); use a coarser grid")
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -847,13 +848,17 @@ def sweep_memory(grid: Grid, n_constraints: int, *, csv: bool = False,
     evaluated, one margin per constraint and the D2 < D1 geometry, the D1/D2 mesh and ~5 words
     of padding and temporaries; writing grid.csv adds the flat columns (mesh, feasibility, the
     violation mask, its sort and labels, ~8 words) to the kept quantities and margins.
-    Measured on 1000 × 1000 with the five Chapter-5 constraints: 256 B per point at one
-    altitude (estimate 272), 290 writing grid.csv (296), 434 at five altitudes (440)."""
+    The quantities are evaluated in chunks of 65536 points, so they take the grid rounded up
+    to whole chunks. Measured with the five Chapter-5 constraints, in B per point: 1000 × 1000
+    at one altitude 256 (estimate 277), writing grid.csv 290 (301), at five altitudes 434
+    (453); 300 × 300: 329 (349), 363 (373), 581 (593)."""
     n = grid.D1.size * grid.D2.size
-    nq = len(_QNAMES)
-    words = nq * (2 if len(grid.altitudes) > 1 else 1) + n_constraints + 1 + 2 + 5
+    chunk = _CHUNK if n > 4096 else 4096
+    padded = -(-n // chunk) * chunk             # the quantities are evaluated chunk by chunk
+    q = len(_QNAMES) * padded / n
+    words = q * (2 if len(grid.altitudes) > 1 else 1) + n_constraints + 1 + 2 + 5
     if csv:
-        words = max(words, nq + n_constraints + 1 + 2 + 8)
+        words = max(words, q + n_constraints + 1 + 2 + 8)
     total = 8.0 * words * n
     if figures:
         drawn = min(grid.D1.size, _PLOT_MAX_AXIS) * min(grid.D2.size, _PLOT_MAX_AXIS)

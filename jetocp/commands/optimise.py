@@ -2,9 +2,9 @@
 
 Writes into ``--out`` (atomically): ``result.json`` (status, energy_J, final_time_s,
 peak_mass_flow_kg_s, peak_power_W, iterations, solve_time_s, resim_final_error, the decision
-sizes when co-designing, the mesh check and the feedback comparison), ``trajectory.csv`` and
-figures. A non-converged or infeasible solve, or a re-simulation that misses the target, exits 3
-and writes no result.
+sizes when co-designing, the mesh check and the feedback comparison, each judged against its
+tolerance, and ``warnings``), ``trajectory.csv`` and figures. A non-converged or infeasible
+solve, or a re-simulation that misses the target, exits 3 and writes no result.
 """
 from __future__ import annotations
 
@@ -24,10 +24,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Solve an optimal-control scenario (kind = 'optimise') by "
                        "direct collocation or multiple shooting with IPOPT (exact Hessians), "
                        "re-simulate the optimal control with an independent integrator, compare "
-                       "two meshes and (with [compare]) the closed-loop run. --set reaches every "
+                       "two meshes and (with [compare]) the closed-loop run, each comparison "
+                       "judged against its tolerance (a miss is a warning and listed in "
+                       "result.json 'warnings'). --set reaches every "
                        "scenario field (ocp.z_f_m=15, transcription.N=200) and parameter "
-                       "(jetpack.m_dry=90). Exit 3 if IPOPT does not converge or the "
-                       "verification fails.")
+                       "(jetpack.m_dry=90). Exit 2 for an impossible problem (named by its own "
+                       "keys, decided before any solve, including limits wider than the pump's "
+                       "or the nozzle's and an NLP that would not fit in memory); exit 3 if "
+                       "IPOPT does not converge or the re-simulation misses resim_tol.")
     add_scenario_args(p, "'optimise'")
     p.set_defaults(func=run)
 

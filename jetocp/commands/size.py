@@ -3,7 +3,9 @@
 Writes into ``--out`` (atomically) ``result.json`` (``D1_m``, ``D2_m``, ``pump_power_W``,
 ``status``, ``active_constraints`` with multipliers, ``sensitivities``, ``grid_check``, ...) and,
 unless ``--no-figures``, the pump-power map of the check grid with the optimum marked.
-Exit 0: optimum found and verified. Exit 3: no feasible design (result.json then holds the
+``warnings`` lists the checks that missed their tolerance (the grid check), also printed as
+``jetocp: warning:`` lines. Exit 0: optimum found and verified. Exit 2: bad input, or a check
+grid that would not fit in memory. Exit 3: no feasible design (result.json then holds the
 least-violating design, the conflicting constraints and what would admit a design), or IPOPT
 did not converge (nothing written, IPOPT's status printed).
 """
@@ -21,8 +23,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Minimise the pump power over D1, D2 (optionally nozzle "
                        "count, hose length) subject to the Chapter-5 constraints at every "
                        "checked hover altitude; report active constraints, multipliers, "
-                       "sensitivities and a fine-grid check. Exit 3 if no design is feasible "
-                       "or IPOPT fails.")
+                       "sensitivities and a fine-grid check judged against its tolerance (a "
+                       "miss is a warning). Exit 2 for bad input (including a check grid that "
+                       "would not fit in memory), 3 if no design is feasible (result.json "
+                       "written) or IPOPT fails (nothing written).")
     add_scenario_args(p, "'size' or 'sweep'", figures="skip the map of the check grid")
     p.set_defaults(func=run)
 

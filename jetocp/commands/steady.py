@@ -44,7 +44,17 @@ ROWS = [
 def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("steady", help="hover / cruise operating point",
                        description="Print the steady operating point (hover if --speed 0) from "
-                                   "the closed forms of Ch 3 (Eq 3.16-3.38, 3.76).")
+                                   "the closed forms of Ch 3 (Eq 3.16-3.38, 3.76), and two "
+                                   "verdicts: within_actuator_limits (the pump's "
+                                   "hydraulics.mdot_max, the hose length hydraulics.L, the "
+                                   "nozzle's jetpack.alpha_max: what the pack can fly; "
+                                   "within_limits is the same verdict) and "
+                                   "meets_sizing_conditions (the five Chapter-5 design "
+                                   "conditions: jet <= 15 m/s, hose <= 7.5 m/s, weight ratio "
+                                   ">= 1.5, absolute pump pressure <= 4 bar, Re >= 6e4, at this "
+                                   "operating point), each with the conditions checked and "
+                                   "failed. Exit 0 either way (a point beyond a limit is "
+                                   "reported with a warning).")
     p.add_argument("--preset", default="default", help=f"parameter preset: {', '.join(PRESETS)}")
     p.add_argument("--altitude", type=float, default=10.0, help="hover altitude z [m] (default 10)")
     p.add_argument("--speed", type=float, default=0.0, help="level-flight speed [m/s] (default 0)")

@@ -29,7 +29,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Evaluate every Appendix-B quantity over a D1 × D2 grid at "
                        "hover (one CasADi Function mapped over the grid), apply the Chapter-5 "
                        "constraints and write grid.csv, summary.json and one contour map per "
-                       "quantity (PNG + SVG). Scenario kind 'sweep' or 'size'.")
+                       "quantity (PNG + SVG); the NLP optimum over the box is judged against "
+                       "the best grid point (a miss is a warning). Scenario kind 'sweep' or "
+                       "'size'. Exit 2 for bad input, including a grid step wider than its "
+                       "range and a grid that would not fit in memory (estimated before "
+                       "starting).")
     add_scenario_args(p, "'sweep' or 'size'", figures="skip the contour maps")
     p.add_argument("--compile", choices=("auto", "yes", "no"), default="auto",
                    help="compile the mapped Function to C (auto: grids of 2e5+ points)")
