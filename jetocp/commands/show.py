@@ -67,7 +67,8 @@ def _resolve_optimise(path: Path, overrides: list[str]) -> tuple[Parameters, dic
                               "transcription": _spec_table(cfg["transcription"])}
     if cfg.get("codesign") is not None:
         tables["codesign"] = _spec_table(cfg["codesign"])
-    tables["verification"] = {"resim_tol": cfg["resim_tol"], "mesh_check": cfg["mesh_check"]}
+    tables["verification"] = {"resim_tol": cfg["resim_tol"], "mesh_check": cfg["mesh_check"],
+                             "mesh_tol": cfg["mesh_tol"]}
     compare: dict[str, Any] = {}
     if "path" in cfg["compare"]:     # found next to the scenario or bundled: found from anywhere
         compare["simulation"] = str(Path(cfg["compare"]["path"]).resolve())

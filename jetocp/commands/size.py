@@ -3,7 +3,9 @@
 Writes into ``--out`` (atomically) ``result.json`` (``D1_m``, ``D2_m``, ``pump_power_W``,
 ``status``, ``active_constraints`` with multipliers, ``sensitivities``, ``grid_check``, ...) and,
 unless ``--no-figures``, the pump-power map of the check grid with the optimum marked.
-Exit 0: optimum found and verified. Exit 3: no feasible design (result.json then holds the
+``warnings`` lists the checks that missed their tolerance (the grid check), also printed as
+``jetocp: warning:`` lines. Exit 0: optimum found and verified. Exit 2: bad input, or a check
+grid that would not fit in memory. Exit 3: no feasible design (result.json then holds the
 least-violating design, the conflicting constraints and what would admit a design), or IPOPT
 did not converge (nothing written, IPOPT's status printed).
 """
@@ -21,18 +23,35 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description="Minimise the pump power over D1, D2 (optionally nozzle "
                        "count, hose length) subject to the Chapter-5 constraints at every "
                        "checked hover altitude; report active constraints, multipliers, "
-                       "sensitivities and a fine-grid check. Exit 3 if no design is feasible "
-                       "or IPOPT fails.")
+                       "sensitivities and a fine-grid check judged against its tolerance (a "
+                       "miss is a warning). Exit 2 for bad input (including a check grid that "
+                       "would not fit in memory), 3 if no design is feasible (result.json "
+                       "written) or IPOPT fails (nothing written).")
     add_scenario_args(p, "'size' or 'sweep'", figures="skip the map of the check grid")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..resources import memory_guard
+    from ..sizing import check_size_memory
+    cfg = load(args.scenario, args.overrides)
+    # before any work: the check grid and its map must fit in memory
+    est = check_size_memory(cfg["grid"], cfg["nlp"], len(cfg["constraints"]),
+                            figures=not args.no_figures)
+    with memory_guard(est, "size", "lower nlp.check_grid_n (or n_altitudes)"):
+        return _run(args, cfg)
+
+
+def _run(args: argparse.Namespace, cfg: dict) -> int:
+    import warnings
+    from ..checks import print_warnings
     from ..output import atomic_dir, write_json
     from ..sizing import size
-    cfg = load(args.scenario, args.overrides)
     sc = cfg["scenario"]
-    res = size(sc.params, cfg["grid"], cfg["constraints"], cfg["nlp"], progress=True)
+    with warnings.catch_warnings():
+        # a missed grid check is printed as a jetocp warning below, not as Python's
+        warnings.filterwarnings("ignore", message="jetocp size:", category=RuntimeWarning)
+        res = size(sc.params, cfg["grid"], cfg["constraints"], cfg["nlp"], progress=True)
     summary = res.summary()
     summary["scenario"] = sc.name
     summary["description"] = sc.description
@@ -52,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
         for a in res.active_constraints:
             print(f"  active {a['name']}: multiplier {a['multiplier']:.6g}")
         print(f"  wrote {out}/result.json")
+        print_warnings(res.warnings)
         return 0
     inf = res.infeasibility or {}
     print(f"  constraints that cannot be met together: {', '.join(inf.get('conflicting', []))}")
