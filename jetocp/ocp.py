@@ -637,12 +637,12 @@ class OCPResult:
         d.update({k: v for k, v in self.extras.items() if not k.startswith("_")})
         return d
 
-    def write(self, out_dir: str, figures: bool = True) -> None:
+    def write(self, out_dir: str, figures: bool = True, protect: Sequence[Any] = ()) -> None:
         """result.json, trajectory.csv and figures (trajectory.png, comparison.png with a
         closed-loop run) into ``out_dir``, atomically."""
         from pathlib import Path
         from .output import atomic_dir, write_csv, write_json
-        with atomic_dir(out_dir) as tmp:
+        with atomic_dir(out_dir, protect) as tmp:
             write_json(tmp / "result.json", self.summary())
             write_csv(tmp / "trajectory.csv", self.columns())
             if figures:

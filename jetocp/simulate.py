@@ -1332,7 +1332,7 @@ class SimResult:
     def write(self, out_dir: str | Path, figures: bool = True) -> Path:
         """timeseries.csv, summary.json and figures into ``out_dir`` (atomically)."""
         from .output import atomic_dir, write_json
-        with atomic_dir(out_dir) as tmp:
+        with atomic_dir(out_dir, protect=[self.scenario.path]) as tmp:
             self.to_csv(tmp / "timeseries.csv")
             write_json(tmp / "summary.json", self.summary())
             if figures:

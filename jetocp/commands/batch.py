@@ -34,7 +34,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="vary KEY uniformly in [LOW, HIGH]; repeatable")
     p.add_argument("--table", default=None, help="CSV of parameter sets (header = keys)")
     p.add_argument("--threads", type=int, default=2, help="threads of the mapped call")
-    p.add_argument("--out", default=None, help="output directory (default results/<name>)")
+    p.add_argument("--out", default=None, help="output directory (default results/<name>): "
+                   "new, empty, or an earlier jetocp result (see jetocp --help)")
     add_set_option(p)
     p.set_defaults(func=run)
 
@@ -102,7 +103,7 @@ def _read_table(path: str) -> dict[str, np.ndarray]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..output import atomic_dir, write_csv, write_json
+    from ..output import atomic_dir, check_out_dir, write_csv, write_json
     from ..simulate import simulate_batch
     path = Path(args.scenario)
     doc = load_toml(path)
@@ -160,11 +161,13 @@ def run(args: argparse.Namespace) -> int:
     if not samples:
         raise InputError("nothing to vary: give a batch file with [vary.<key>], --vary "
                          "KEY=LOW:HIGH or --table FILE.csv")
+    out = Path(args.out) if args.out else Path("results") / f"batch_{path.stem}"
+    inputs = [path, base_path, args.table]
+    check_out_dir(out, inputs)                # before the batch: fail fast
     res = simulate_batch(base_path, samples, overrides, threads=args.threads)
     import matplotlib
     matplotlib.use("Agg")         # the CLI only writes PNGs (the library leaves the backend)
-    out = Path(args.out) if args.out else Path("results") / f"batch_{path.stem}"
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, protect=inputs) as tmp:
         write_csv(tmp / "batch.csv", res.table())
         write_json(tmp / "summary.json", res.summary())
         _histograms(res, tmp / "histograms.png")

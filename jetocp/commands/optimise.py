@@ -9,12 +9,10 @@ and writes no result.
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 from typing import Any
 
 from ..cli import add_scenario_args
-from ..errors import InputError
 from ..ocp import load_ocp_scenario, optimise
 
 
@@ -37,25 +35,13 @@ def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..output import check_out_dir
     out = Path(args.out) if args.out else Path("results") / Path(args.scenario).stem
-    _check_out(out)          # before solving: a bad --out should not cost the solve first
+    check_out_dir(out, [args.scenario])  # before solving: a bad --out should not cost the solve
     res = optimise(args.scenario, args.overrides)
-    res.write(str(out), figures=not args.no_figures)
+    res.write(str(out), figures=not args.no_figures, protect=[args.scenario])
     _print(res, out)
     return 0
-
-
-def _check_out(out: Path) -> None:
-    """--out must be a directory or creatable as one (the same conditions as
-    :func:`jetocp.output.atomic_dir`, which still decides when writing)."""
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out '{out}': exists and is not a directory")
-    anc = out.resolve().parent
-    while not anc.exists():
-        anc = anc.parent
-    if not anc.is_dir() or not os.access(anc, os.W_OK | os.X_OK):
-        raise InputError(f"--out '{out}': cannot write there ('{anc}' is not a writable "
-                         f"directory)")
 
 
 def _print(res: Any, out: Path) -> None:

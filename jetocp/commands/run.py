@@ -20,7 +20,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..output import check_out_dir
     from ..simulate import simulate
+    if args.out:                  # before the run: a bad --out should not cost the run first
+        check_out_dir(args.out, [args.scenario])
     res = simulate(args.scenario, args.overrides)
     out = Path(args.out) if args.out else Path("results") / res.name
     if not args.no_figures:

@@ -28,17 +28,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..output import atomic_dir, write_json
+    from ..output import atomic_dir, check_out_dir, write_json
     from ..sizing import size
     cfg = load(args.scenario, args.overrides)
     sc = cfg["scenario"]
+    out = Path(args.out) if args.out else Path("results") / sc.name
+    check_out_dir(out, [args.scenario])       # before the NLP: fail fast
     res = size(sc.params, cfg["grid"], cfg["constraints"], cfg["nlp"], progress=True)
     summary = res.summary()
     summary["scenario"] = sc.name
     summary["description"] = sc.description
     summary["message"] = res.message()
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, protect=[args.scenario]) as tmp:
         write_json(tmp / "result.json", summary)
         if res.sweep is not None and not args.no_figures:
             (tmp / "figures").mkdir()

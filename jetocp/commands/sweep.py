@@ -123,18 +123,19 @@ def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..output import atomic_dir, write_json
+    from ..output import atomic_dir, check_out_dir, write_json
     from ..sizing import sweep
     cfg = load(args.scenario, args.overrides)
     sc = cfg["scenario"]
+    out = Path(args.out) if args.out else Path("results") / sc.name
+    check_out_dir(out, [args.scenario])       # before the sweep: fail fast
     compile_ = {"auto": "auto", "yes": True, "no": False}[args.compile]
     res = sweep(sc.params, cfg["grid"], cfg["constraints"], compile=compile_, progress=True)
     summary = res.summary()
     summary["scenario"] = sc.name
     summary["description"] = sc.description
     optimum, label = _optimum(sc.params, cfg, summary)
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, protect=[args.scenario]) as tmp:
         res.to_csv(tmp / "grid.csv", progress=True)
         write_json(tmp / "summary.json", summary)
         if not args.no_figures and cfg["figures"]:
