@@ -9,8 +9,8 @@ write is refused (:func:`check_out_dir`).
 from __future__ import annotations
 
 import contextlib
-import csv
 import datetime
+import functools
 import json
 import math
 import os
@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
+import orjson
 
 from .errors import InputError
 
@@ -261,53 +262,175 @@ def write_json(path: str | Path, data: Any) -> None:
     Path(path).write_text(json.dumps(to_jsonable(data), indent=2) + "\n", encoding="utf-8")
 
 
-def write_csv(path: str | Path, columns: Mapping[str, Sequence[Any]]) -> None:
-    """One column per key; all columns the same length."""
+#: rows formatted at a time (bounds the memory of a large table's text)
+_CSV_BLOCK = 32768
+
+
+def write_csv(path: str | Path, columns: Mapping[str, Sequence[Any]],
+              progress: bool = True) -> None:
+    """One column per key, all the same length: the text the csv module writes (CRLF line ends,
+    minimal quoting) with floats as repr writes them (the shortest text that reads back as the
+    same double). Float columns are formatted a block of rows at a time in C (orjson), ~25
+    times faster than the csv module; a large table shows progress."""
     names = list(columns)
     n = len(columns[names[0]]) if names else 0
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(names)
-        cols = [columns[k] for k in names]
-        for i in range(n):
-            w.writerow([_fmt(c[i]) for c in cols])
+    cols = [_csv_column(columns[k]) for k in names]
+    with open(path, "wb") as fh, Progress(n, f"writing {Path(path).name}",
+                                         delay=1.0 if progress else math.inf) as bar:
+        fh.write(",".join(_quote(str(k), len(names)) for k in names).encode("utf-8") + b"\r\n")
+        for a in range(0, n, _CSV_BLOCK):
+            b = min(n, a + _CSV_BLOCK)
+            fh.write(_csv_block(cols, a, b, len(names)))
+            bar.update(b - a)
 
 
-def _fmt(v: Any) -> Any:
+def _csv_column(c: Sequence[Any]) -> np.ndarray | list[Any]:
+    """A float64 array (the fast path: float arrays, lists of floats) or a list of the values
+    (formatted one by one: ints, bools, strings, None, mixed)."""
+    if isinstance(c, np.ndarray) and c.dtype.kind == "f" or not isinstance(c, np.ndarray) and \
+            len(c) and all(isinstance(v, (float, np.floating)) for v in c):
+        return np.ascontiguousarray(c, dtype=np.float64)
+    return list(c)
+
+
+def _csv_block(cols: list[Any], a: int, b: int, ncols: int) -> bytes:
+    """Rows a..b-1 as CSV text (each line ended by CRLF). Runs of adjacent float columns are
+    formatted together as one 2-D array."""
+    runs: list[Any] = []
+    for c in cols:
+        if isinstance(c, np.ndarray):
+            if runs and isinstance(runs[-1], list) and runs[-1] and \
+                    isinstance(runs[-1][0], np.ndarray):
+                runs[-1].append(c)
+            else:
+                runs.append([c])
+        else:
+            runs.append(c)
+    pieces = []
+    for r in runs:
+        if isinstance(r, list) and r and isinstance(r[0], np.ndarray):
+            pieces.append(_float_rows(np.column_stack([c[a:b] for c in r])))
+        else:
+            pieces.append([_cell(v, ncols).encode("utf-8") for v in r[a:b]])
+    if len(pieces) == 1 and isinstance(pieces[0], bytes):
+        return pieces[0] + b"\r\n"
+    split = [p.split(b"\r\n") if isinstance(p, bytes) else p for p in pieces]
+    return b"".join(b",".join(row) + b"\r\n" for row in zip(*split))
+
+
+#: |x| where orjson's shortest round-trip text differs from Python's repr (a one-digit exponent,
+#: repr two digits; 1e-5 <= |x| < 1e-4 positional, repr with an exponent); with a margin
+_REPR_ONLY = (1e-10, 1.1e-4)
+
+
+@functools.lru_cache(maxsize=None)
+def _orjson_writes_repr() -> bool:
+    """orjson's text of a double outside _REPR_ONLY is repr's since orjson 3.11.7 (before, e.g.
+    1e16 was '1e16'): checked once on the forms that differed, else the (slower) repr path."""
+    probe = [1e16, 1.5e16, 1e22, 1.2345678901234567e19, 1e308, 1.7976931348623157e308, 1e15,
+             5e-324, 2.2250738585072014e-308, 5e-11, 0.1, 100.0, 123456.789, -0.0, 0.0,
+             9007199254740993.0, 1 / 3, 2.5e-300]
+    return all(orjson.dumps(v).decode() == repr(v) for v in probe)
+
+
+def _float_rows(block: np.ndarray) -> bytes:
+    """A 2-D float array as CSV lines joined by CRLF (no final CRLF), each number as Python's
+    repr writes it (the shortest text that reads back as the same double). orjson formats the
+    block in C; the few cells it writes otherwise than repr (NaN and ±inf, which it writes as
+    null, and |x| in _REPR_ONLY) are handed to it as NaN, and the nulls are replaced in order
+    (row by row) by repr's text of those cells."""
+    if not _orjson_writes_repr():
+        return b"\r\n".join(b",".join(repr(v).encode() for v in row) for row in block.tolist())
+    a = np.abs(block)
+    odd = ~np.isfinite(block) | ((a >= _REPR_ONLY[0]) & (a < _REPR_ONLY[1]))
+    fix = [repr(v).encode() for v in block[odd].tolist()]
+    if fix:
+        block = np.where(odd, np.nan, block)
+    text = orjson.dumps(block, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].replace(b"],[", b"\r\n")
+    if fix:
+        parts = text.split(b"null")
+        text = b"".join(p for pair in zip(parts, fix + [b""]) for p in pair)
+    return text
+
+
+def _cell(v: Any, ncols: int) -> str:
     if isinstance(v, (float, np.floating)):
         return repr(float(v))
-    return v
+    if v is None:
+        return '""' if ncols == 1 else ""
+    return _quote(str(v), ncols)
 
 
+def _quote(s: str, ncols: int) -> str:
+    """The csv module's minimal quoting (delimiter, quote or line break inside; a lone empty
+    field)."""
+    if any(ch in s for ch in ',"\r\n'):
+        return '"' + s.replace('"', '""') + '"'
+    return '""' if s == "" and ncols == 1 else s
+
+
+# --------------------------------------------------------------------------------------------
+# progress
+# --------------------------------------------------------------------------------------------
 class Progress:
-    """A one-line progress bar on stderr, shown only when work lasts longer than ``delay`` s."""
+    """Progress of long work on stderr, shown only when it lasts longer than ``delay`` s: a
+    redrawn bar (tqdm) on a terminal; otherwise (a log file, a pipe) a plain line at every
+    10 % or every 10 s, never a redraw per update."""
+
+    #: a plain line at least every this many seconds, and at every this share of the work
+    EVERY_S, EVERY_SHARE = 10.0, 0.1
 
     def __init__(self, total: int, label: str, delay: float = 1.0, stream: Any = None):
         self.total, self.label, self.delay = max(int(total), 1), label, delay
         self.stream = stream or sys.stderr
-        self.t0 = time.perf_counter()
-        self.shown = False
         self.n = 0
+        self.t0 = time.perf_counter()
+        self._bar = None
+        self._last_t, self._last_n = self.t0, 0
+        self._shown = False
+        if math.isfinite(delay) and _isatty(self.stream):
+            from tqdm import tqdm
+            self._bar = tqdm(total=self.total, desc=label, delay=delay, file=self.stream,
+                             leave=True)
 
     def update(self, n: int = 1) -> None:
         self.n = min(self.n + n, self.total)
-        dt = time.perf_counter() - self.t0
-        if dt >= self.delay or self.shown:
-            self.shown = True
-            frac = self.n / self.total
-            bar = "#" * int(30 * frac)
-            eta = dt / frac - dt if frac > 0 else float("nan")
-            self.stream.write(f"\r{self.label} [{bar:<30}] {self.n}/{self.total} "
-                              f"{dt:5.1f}s elapsed, ~{eta:4.0f}s left ")
-            self.stream.flush()
+        if self._bar is not None:
+            self._bar.update(n)
+            return
+        now = time.perf_counter()
+        if not math.isfinite(self.delay) or now - self.t0 < self.delay:
+            return
+        if (not self._shown or now - self._last_t >= self.EVERY_S
+                or self.n - self._last_n >= self.EVERY_SHARE * self.total
+                or self.n == self.total):
+            self._line(now)
+
+    def _line(self, now: float) -> None:
+        from tqdm import tqdm
+        text = tqdm.format_meter(self.n, self.total, now - self.t0, prefix=self.label,
+                                 bar_format="{desc}: {percentage:3.0f}% ({n_fmt}/{total_fmt}), "
+                                            "{elapsed} elapsed, {remaining} left")
+        self.stream.write(text + "\n")
+        self.stream.flush()
+        self._shown, self._last_t, self._last_n = True, now, self.n
 
     def close(self) -> None:
-        if self.shown:
-            self.stream.write("\n")
-            self.stream.flush()
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+        elif self._shown and self._last_n < self.n:
+            self._line(time.perf_counter())
 
     def __enter__(self) -> "Progress":
         return self
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def _isatty(stream: Any) -> bool:
+    try:
+        return bool(stream.isatty())
+    except (AttributeError, ValueError):
+        return False

@@ -1,5 +1,7 @@
 """Outputs are written atomically, carry jetocp's marker, and never replace what jetocp did not
-write."""
+write; CSV floats read back exactly; progress is a bar on a terminal and plain lines in a log."""
+import csv
+import io
 import json
 import os
 import signal
@@ -7,12 +9,13 @@ import subprocess
 import sys
 import textwrap
 
+import numpy as np
 import pytest
 
 from jetocp import __version__
 from jetocp.errors import InputError
-from jetocp.output import (MANIFEST, _signals_deferred, atomic_dir, check_out_dir, write_csv,
-                           write_json)
+from jetocp.output import (MANIFEST, Progress, _signals_deferred, atomic_dir, check_out_dir,
+                           write_csv, write_json)
 
 
 def _result(out, name="a.json", value=1):
@@ -165,3 +168,103 @@ def test_killed_run_leaves_no_output(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
     assert not out.exists()
+
+
+# --- CSV -----------------------------------------------------------------------------------
+def _bits(a):
+    return np.asarray(a, np.float64).view(np.uint64)
+
+
+def test_csv_floats_read_back_exactly(tmp_path):
+    rng = np.random.default_rng(9)
+    x = rng.integers(0, 2 ** 63, 50_000, dtype=np.uint64).view(np.float64)   # any double
+    special = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 2.225073858507201e-308,
+               1e308, -1e308, 1.7976931348623157e308, 1e-7, 1e16, 0.1, 1 / 3, 100.0,
+               float("inf"), float("-inf")]
+    x = x[np.isfinite(x)]
+    x = np.concatenate([special, x, -x[:1000], [float("nan")]])
+    y = rng.standard_normal(x.size) * 10.0 ** rng.uniform(-300, 300, x.size)
+    y[::3] *= 1e-300                                            # subnormals, and repr's
+    y[1::7] = rng.uniform(-2e-4, 2e-4, y[1::7].size)            # switch to an exponent
+    write_csv(tmp_path / "a.csv", {"x": x, "y": list(y), "n": np.arange(x.size)},
+              progress=False)
+    rows = list(csv.reader(open(tmp_path / "a.csv", newline="")))
+    assert rows[0] == ["x", "y", "n"] and len(rows) == x.size + 1
+    xr = np.array([float(r[0]) for r in rows[1:]])
+    yr = np.array([float(r[1]) for r in rows[1:]])
+    assert np.array_equal(_bits(xr[:-1]), _bits(x[:-1]))       # incl. -0.0, subnormals, ±inf
+    assert np.isnan(xr[-1]) and rows[-1][0] == "nan"
+    assert np.array_equal(_bits(yr), _bits(y))
+    assert [int(r[2]) for r in rows[1:]] == list(range(x.size))
+    # and the text is repr's, as the csv module with repr wrote it before
+    assert [r[0] for r in rows[1:]] == [repr(float(v)) for v in x]
+    assert [r[1] for r in rows[1:]] == [repr(float(v)) for v in y]
+
+
+def test_csv_without_a_recent_orjson_writes_the_same_text(tmp_path, monkeypatch):
+    """orjson before 3.11.7 wrote 1e16 as '1e16': then the floats go through repr."""
+    from jetocp import output
+    x = np.random.default_rng(4).integers(0, 2 ** 63, 4000, dtype=np.uint64).view(np.float64)
+    cols = {"x": x, "y": x[::-1].copy()}
+    write_csv(tmp_path / "fast.csv", cols, progress=False)
+    monkeypatch.setattr(output, "_orjson_writes_repr", lambda: False)
+    write_csv(tmp_path / "repr.csv", cols, progress=False)
+    assert (tmp_path / "fast.csv").read_bytes() == (tmp_path / "repr.csv").read_bytes()
+
+
+def test_csv_text_columns_as_the_csv_module_writes_them(tmp_path):
+    cols = {"scenario": ["a", "b,c", 'say "x"', "", "line\nbreak"],
+            "ok": [True, False, True, np.True_, False], "n": [1, 2, 3, 4, 5],
+            "note": [None, "x", "", None, "y"]}
+    write_csv(tmp_path / "a.csv", cols, progress=False)
+    ref = io.StringIO(newline="")
+    w = csv.writer(ref)
+    w.writerow(list(cols))
+    w.writerows(zip(*cols.values()))
+    assert (tmp_path / "a.csv").read_bytes() == ref.getvalue().encode()
+
+
+def test_csv_of_a_large_table_in_blocks(tmp_path):
+    n = 70_000                                      # more than two blocks of rows
+    t = np.arange(n) * 0.01
+    write_csv(tmp_path / "a.csv", {"t_s": t, "flag": ["ok"] * n, "z_m": np.sin(t)},
+              progress=False)
+    lines = (tmp_path / "a.csv").read_bytes().split(b"\r\n")
+    assert len(lines) == n + 2 and lines[-1] == b""
+    assert lines[1] == b"0.0,ok,0.0"
+    assert [float(v) for v in lines[n].split(b",")[::2]] == [t[-1], np.sin(t[-1])]
+
+
+# --- progress ------------------------------------------------------------------------------
+def test_progress_in_a_log_is_plain_periodic_lines():
+    log = io.StringIO()
+    with Progress(1000, "batch x1000", delay=0, stream=log) as bar:
+        for _ in range(1000):
+            bar.update()
+    text = log.getvalue()
+    assert "\r" not in text
+    lines = text.splitlines()
+    assert 10 <= len(lines) <= 12, lines            # every 10 %, not one per update
+    assert lines[-1].startswith("batch x1000: 100% (1000/1000)")
+
+
+def test_progress_on_a_terminal_is_a_redrawn_bar():
+    master, slave = os.openpty()
+    tty = os.fdopen(slave, "w")
+    try:
+        with Progress(50, "sweep", delay=0, stream=tty) as bar:
+            for _ in range(50):
+                bar.update()
+        tty.flush()
+        text = os.read(master, 65536).decode()
+    finally:
+        tty.close()
+        os.close(master)
+    assert "\r" in text and "sweep" in text and "50/50" in text
+
+
+def test_progress_of_short_work_shows_nothing():
+    log = io.StringIO()
+    with Progress(10, "quick", delay=5.0, stream=log) as bar:
+        bar.update(10)
+    assert log.getvalue() == ""
