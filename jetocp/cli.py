@@ -1,4 +1,5 @@
-"""The `jetocp` command line. Exit codes: 0 ok, 2 bad input, 3 solver/integrator failure.
+"""The `jetocp` command line. Exit codes: 0 ok, 2 bad input, 3 solver/integrator failure,
+130 interrupted (Ctrl-C), 143 terminated (SIGTERM).
 
 Each sub-command lives in ``jetocp/commands/<name>.py`` and defines ``add_parser(subparsers)``
 (which sets ``func`` via ``set_defaults``), so commands are added without touching this file's
@@ -7,11 +8,17 @@ logic: list them in ``COMMANDS``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
+import re
+import signal
 import sys
-from typing import Sequence
+import threading
+import time
+from typing import Any, Iterator, Sequence
 
-from . import output
+from . import interrupts, output
 from .errors import InputError, JetocpError, SolverError
 
 COMMANDS = ["steady", "sweep", "size", "run", "validate", "batch", "optimise", "list", "show"]
@@ -34,8 +41,9 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="jetocp", description="Model, simulate, control and optimise an "
-                     "AUV-fed water jetpack. Exit codes: 0 ok, 2 bad input, 3 solver failure.",
-                     epilog=OUT_RULES)
+                     "AUV-fed water jetpack. Exit codes: 0 ok, 2 bad input, 3 solver failure, "
+                     "130 interrupted (Ctrl-C), 143 terminated (SIGTERM); an interrupted or "
+                     "terminated command leaves no partial results.", epilog=OUT_RULES)
     from . import __version__
     parser.add_argument("--version", action="version", version=f"jetocp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -67,14 +75,30 @@ def add_scenario_args(p: argparse.ArgumentParser, kinds: str,
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
-    output.record_command(sys.argv[1:] if argv is None else argv)
+    """Run one command; returns the exit code. Ctrl-C exits 130 and SIGTERM 143, each with one
+    line and nothing partial left. Called without ``argv`` (the ``jetocp`` script, ``python -m
+    jetocp.cli``) it owns the process and also starts the watchdog that ends the process when
+    a signal goes unanswered (CasADi building a large NLP does not look at signals)."""
+    global _said
+    interrupts.install()
+    interrupts.clear()
+    _said = False
+    if argv is None:
+        _start_watchdog()
     try:
-        return int(args.func(args) or 0)
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "func", None):
+            parser.print_usage(sys.stderr)
+            print("jetocp: error: give a command (jetocp --help lists them)", file=sys.stderr)
+            return 2
+        output.record_command(sys.argv[1:] if argv is None else argv)
+        try:
+            with _CasadiInterruptFilter.installed():
+                return int(args.func(args) or 0)
+        except Exception:
+            interrupts.check()  # an error that came from a swallowed interrupt is the interrupt
+            raise
     except InputError as exc:
         print(f"jetocp: error: {exc}", file=sys.stderr)
         return 2
@@ -87,9 +111,109 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` etc.
         sys.stderr.close()
         return 0
-    except KeyboardInterrupt:
-        print("jetocp: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # SIGINT, and SIGTERM (interrupts.Terminated)
+        code = interrupts.EXIT_CODES[signal.SIGTERM if isinstance(exc, interrupts.Terminated)
+                                     else signal.SIGINT]
+        _announce(code)
+        return code
+
+
+class _CasadiInterruptFilter:
+    """sys.stderr while a command runs. CasADi reports a Ctrl-C that it caught in a callback as
+    "rhs failed: KeyboardInterrupt" or "CasADi - <date> WARNING("KeyboardInterruptException")
+    [...]", each written in pieces; jetocp re-raises the interrupt itself and says so in one
+    line, so such lines are dropped. CasADi's lines are held until complete; everything else
+    passes through at once."""
+
+    PREFIX = re.compile(r"CasADi|[A-Za-z_ ]{1,40} failed: \Z")
+
+    def __init__(self, stream: Any):
+        self._stream, self._held = stream, ""
+
+    @classmethod
+    @contextlib.contextmanager
+    def installed(cls) -> Iterator[None]:
+        old = sys.stderr
+        sys.stderr = f = cls(old)
+        try:
+            yield
+        finally:
+            sys.stderr = old
+            if f._held:
+                old.write(f._held)
+
+    def write(self, text: str) -> int:
+        if not self._held and not self.PREFIX.match(text):
+            return self._stream.write(text)
+        self._held += text
+        if "\n" in self._held:
+            line, rest = self._held.split("\n", 1)
+            self._held = ""
+            if "KeyboardInterrupt" not in line:
+                self._stream.write(line + "\n")
+            if rest:
+                self.write(rest)
+        return len(text)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+#: the one line said when a signal stops a run, by exit code
+_STOPPED = {130: "jetocp: interrupted", 143: "jetocp: terminated"}
+_say = threading.Lock()
+_said = False
+#: how long a signal may go unanswered before the watchdog ends the process (the promise is
+#: "stops within 2 s"; the usual way, an exception unwinding the run, takes milliseconds)
+WATCHDOG_GRACE_S = 1.0
+_watchdog: threading.Thread | None = None
+
+
+def _announce(code: int) -> None:
+    """Say once (the main thread or the watchdog, whichever comes first) why the run stopped."""
+    global _said
+    with _say:
+        if _said:
+            return
+        _said = True
+    print(_STOPPED[code], file=sys.stderr, flush=True)
+
+
+def _start_watchdog() -> None:
+    """CPython runs signal handlers in the main thread between bytecodes: while CasADi builds a
+    large NLP (10+ s for N = 1000, without a look at signals) a Ctrl-C would wait. The
+    interpreter also writes each signal's number to a wakeup pipe at once, from C; a daemon
+    thread reads it and, if the process is still alive WATCHDOG_GRACE_S later, removes the
+    temporary results folders (after any move into place under way) and exits 130 / 143."""
+    global _watchdog
+    if _watchdog is not None or threading.current_thread() is not threading.main_thread():
+        return
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    try:
+        signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    except (ValueError, OSError):
+        return
+    _watchdog = threading.Thread(target=_watch, args=(r,), name="jetocp-watchdog", daemon=True)
+    _watchdog.start()
+
+
+def _watch(fd: int) -> None:
+    while True:
+        data = os.read(fd, 1)
+        if data and data[0] in interrupts.EXIT_CODES:
+            break
+    code = interrupts.EXIT_CODES[data[0]]
+    time.sleep(WATCHDOG_GRACE_S)
+    with output.CRITICAL:          # never halfway through moving a result into place
+        output.remove_temporaries()
+        _announce(code)
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
 
 
 if __name__ == "__main__":

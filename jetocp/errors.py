@@ -2,6 +2,8 @@
 every solver/integrator failure raises :class:`SolverError` (CLI exit 3)."""
 from __future__ import annotations
 
+from . import interrupts
+
 __all__ = ["JetocpError", "InputError", "ParameterError", "SolverError"]
 
 
@@ -27,5 +29,7 @@ class SolverError(JetocpError, RuntimeError):
     exit_code = 3
 
     def __init__(self, message: str, result: object | None = None):
+        # a failure that a signal caused (CasADi swallowed the KeyboardInterrupt) is that signal
+        interrupts.check()
         super().__init__(message)
         self.result = result

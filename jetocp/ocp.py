@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from . import sizing, steady
+from . import interrupts
 from .errors import InputError, SolverError
 from .models import INPUT_NAMES, STATE_NAMES, UNITS, models
 from .params import Conventions, Parameters, numeric_names
@@ -1174,6 +1175,7 @@ class TrajectoryProblem:
         t0 = time.perf_counter()
         S = self._make_solver("primary")
         sol = S(**args)
+        interrupts.check()             # IPOPT stops at a Ctrl-C as "User_Requested_Stop"
         st = S.stats()
         if not st.get("success", False):
             # one retry from the initial guess with IPOPT's default start
@@ -1183,6 +1185,7 @@ class TrajectoryProblem:
             args["x0"] = guess
             S = self._make_solver("fallback")
             sol = S(**args)
+            interrupts.check()
             st = S.stats()
             start += "; retried with IPOPT's default start"
         wall = time.perf_counter() - t0
@@ -1336,6 +1339,7 @@ def resimulate(res: OCPResult, rtol: float = 1e-11, atol: float = 1e-11,
             try:
                 x = np.array(I(x0=x, p=np.append(U[:, k], t[k + 1] - t[k]))["xf"]).ravel()
             except RuntimeError as exc:
+                interrupts.check()
                 return {"resim_final_error": math.inf, "resim_message": str(exc)}
             traj.append(x[:nx].copy())
         how = f"CasADi CVODES (BDF) rtol={rtol:g} atol={atol:g} (scipy not installed)"

@@ -46,6 +46,7 @@ import numpy as np
 
 from .codegen import compiled
 from .control import Blocks, pid, signal_block
+from . import interrupts
 from .errors import InputError, SolverError
 from .metrics import stepinfo
 from .models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, hydraulic_signals, models
@@ -845,6 +846,7 @@ class Integrator:
             st: dict[str, Any] = {}
             res = _fast_call(F, {0: x0, 2: np.concatenate([pq, rest, [h]])}, 0, st)
         except RuntimeError as exc:
+            interrupts.check()        # CVODES reports a Ctrl-C as "rhs failed: KeyboardInterrupt"
             raise _IntegratorFailure(str(exc)) from None
         if stats is not None and self.opts.method == "cvodes":
             _add_stats(stats, st)
@@ -863,6 +865,7 @@ class Integrator:
             if len(msgs) < 5:
                 msgs.append(str(exc).strip().splitlines()[-1][:200])
             res = self.function(1, "fallback")(x0=x0, p=np.concatenate([pq, rest, [h]]))
+            interrupts.check()
             return np.array(res["xf"]).reshape(-1)
 
 
@@ -945,6 +948,7 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
     rest = rest.copy()
     step = (t[-1] - t[0]) / (len(t) - 1)
     while k < n:
+        interrupts.check()
         if filled is not None:
             last, filled = filled, None
         else:
@@ -1718,12 +1722,14 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                     Y = _fast_call(maps[key], {0: Xc[:, :, k].T, 2: P.T}, 0)
                     Xc[:, :, k + 1:last + 1] = Y.reshape(nx, m, w).transpose(1, 0, 2)
                 except RuntimeError:
+                    interrupts.check()
                     ok[:] = False
             else:
                 for j in range(m):
                     try:
                         Xc[j, :, k + 1:last + 1] = _fast_call(F, {0: Xc[j, :, k], 2: P[j]}, 0)
                     except RuntimeError:
+                        interrupts.check()
                         ok[j] = False
             for j in range(m):
                 i = a + j
@@ -1745,6 +1751,7 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     with Progress(len(chunks), f"batch {sc.name} x{N}",
                   delay=1.0 if progress else math.inf) as bar:
         for ci, (a, b) in enumerate(chunks):
+            interrupts.check()
             how = mode
             if mode == "calibrate":
                 how = "thread" if ci == 0 else "serial"

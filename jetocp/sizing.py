@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from .codegen import compiled as compile_to_c
+from . import interrupts
 from .errors import InputError, SolverError
 from .models import hydraulic_signals, models
 from .params import Conventions, Parameters, numeric_names
@@ -480,6 +481,7 @@ def _eval_points(params: Parameters, D1: np.ndarray, D2: np.ndarray, z: float,
         buf.set_arg(1, memoryview(D2[s:s + chunk]))
         buf.set_res(0, memoryview(out[s:s + chunk].reshape(-1)))
         run()
+        interrupts.check()
         if progress is not None:
             progress.update(min(chunk, N - s))
     return out[:N], how
@@ -1164,6 +1166,7 @@ class _NLP:
         ng = self.solver.size1_out("g")
         sol = self.solver(x0=x0, p=pp, lbx=lbx, ubx=ubx, lbg=-np.inf * np.ones(ng),
                           ubg=np.zeros(ng))
+        interrupts.check()             # IPOPT stops at a Ctrl-C as "User_Requested_Stop"
         st = self.solver.stats()
         return {"x": np.array(sol["x"]).reshape(-1), "f": float(sol["f"]),
                 "g": np.array(sol["g"]).reshape(-1), "lam_g": np.array(sol["lam_g"]).reshape(-1),

@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import steady
+from . import interrupts, steady
 from .metrics import stepinfo
 from .params import Parameters
 from .scenario import scenario_dirs
@@ -463,6 +463,7 @@ def run_validation(only: list[str] | None = None,
         names = [n for n in names if any(o in n for o in only)]
     rows: list[Row] = []
     for name in names:
+        interrupts.check()
         if progress:
             progress(name)
         path = _scenario_path(name)
