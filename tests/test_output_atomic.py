@@ -12,7 +12,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from jetocp import __version__
+from jetocp import __version__, interrupts
 from jetocp.errors import InputError
 from jetocp.output import (MANIFEST, Progress, _signals_deferred, atomic_dir, check_out_dir,
                            write_csv, write_json)
@@ -146,11 +146,14 @@ def test_out_is_a_file(tmp_path):
 
 
 def test_signal_during_the_move_is_held_back_until_it_is_done():
-    with pytest.raises(KeyboardInterrupt):
-        with _signals_deferred():
-            os.kill(os.getpid(), signal.SIGINT)
-            done = True                     # reached: the signal waited
-    assert done
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with _signals_deferred():
+                os.kill(os.getpid(), signal.SIGINT)
+                done = True                     # reached: the signal waited
+        assert done
+    finally:
+        interrupts.clear()      # jetocp's handler (if a CLI test installed it) recorded it
 
 
 def test_killed_run_leaves_no_output(tmp_path):
