@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from . import sizing, steady
+from . import interrupts
 from .errors import InputError, SolverError
 from .models import INPUT_NAMES, STATE_NAMES, UNITS, models
 from .params import Conventions, Parameters, from_degrees, numeric_names
@@ -658,12 +659,12 @@ class OCPResult:
         d.update({k: v for k, v in self.extras.items() if not k.startswith("_")})
         return d
 
-    def write(self, out_dir: str, figures: bool = True) -> None:
+    def write(self, out_dir: str, figures: bool = True, protect: Sequence[Any] = ()) -> None:
         """result.json, trajectory.csv and figures (trajectory.png, comparison.png with a
         closed-loop run) into ``out_dir``, atomically."""
         from pathlib import Path
         from .output import atomic_dir, write_csv, write_json
-        with atomic_dir(out_dir) as tmp:
+        with atomic_dir(out_dir, protect) as tmp:
             write_json(tmp / "result.json", self.summary())
             write_csv(tmp / "trajectory.csv", self.columns())
             if figures:
@@ -1268,6 +1269,7 @@ class TrajectoryProblem:
         S = self._make_solver("primary")
         with self._progress(progress):
             sol = S(**args)
+            interrupts.check()             # IPOPT stops at a Ctrl-C as "User_Requested_Stop"
             st = S.stats()
             if not st.get("success", False):
                 # one retry from the initial guess with IPOPT's default start
@@ -1277,6 +1279,7 @@ class TrajectoryProblem:
                 args["x0"] = guess
                 S = self._make_solver("fallback")
                 sol = S(**args)
+                interrupts.check()
                 st = S.stats()
                 start += "; retried with IPOPT's default start"
         wall = time.perf_counter() - t0
@@ -1445,6 +1448,7 @@ def resimulate(res: OCPResult, rtol: float = 1e-11, atol: float = 1e-11,
             try:
                 x = np.array(I(x0=x, p=np.append(U[:, k], t[k + 1] - t[k]))["xf"]).ravel()
             except RuntimeError as exc:
+                interrupts.check()
                 return {"resim_final_error": math.inf, "resim_message": str(exc)}
             traj.append(x[:nx].copy())
         how = f"CasADi CVODES (BDF) rtol={rtol:g} atol={atol:g} (scipy not installed)"

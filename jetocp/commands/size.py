@@ -45,9 +45,11 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, cfg: dict) -> int:
     import warnings
     from ..checks import print_warnings
-    from ..output import atomic_dir, write_json
+    from ..output import atomic_dir, check_out_dir, write_json
     from ..sizing import size
     sc = cfg["scenario"]
+    out = Path(args.out) if args.out else Path("results") / sc.name
+    check_out_dir(out, [args.scenario])       # before the NLP: fail fast
     with warnings.catch_warnings():
         # a missed grid check is printed as a jetocp warning below, not as Python's
         warnings.filterwarnings("ignore", message="jetocp size:", category=RuntimeWarning)
@@ -56,8 +58,7 @@ def _run(args: argparse.Namespace, cfg: dict) -> int:
     summary["scenario"] = sc.name
     summary["description"] = sc.description
     summary["message"] = res.message()
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, protect=[args.scenario]) as tmp:
         write_json(tmp / "result.json", summary)
         if res.sweep is not None and not args.no_figures:
             (tmp / "figures").mkdir()

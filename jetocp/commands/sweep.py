@@ -138,9 +138,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, cfg: dict[str, Any], figures: bool) -> int:
-    from ..output import atomic_dir, write_json
+    from ..output import atomic_dir, check_out_dir, write_json
     from ..sizing import sweep
     sc = cfg["scenario"]
+    out = Path(args.out) if args.out else Path("results") / sc.name
+    check_out_dir(out, [args.scenario])       # before the sweep: fail fast
     compile_ = {"auto": "auto", "yes": True, "no": False}[args.compile]
     res = sweep(sc.params, cfg["grid"], cfg["constraints"], compile=compile_, progress=True)
     summary = res.summary()
@@ -148,8 +150,7 @@ def _run(args: argparse.Namespace, cfg: dict[str, Any], figures: bool) -> int:
     summary["description"] = sc.description
     optimum, label = _optimum(sc.params, cfg, summary, res)
     summary["warnings"] = _warnings(summary)
-    out = Path(args.out) if args.out else Path("results") / sc.name
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out, protect=[args.scenario]) as tmp:
         res.to_csv(tmp / "grid.csv", progress=True)
         write_json(tmp / "summary.json", summary)
         if figures:
