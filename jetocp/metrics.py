@@ -1,12 +1,18 @@
 """Step-response metrics per signal, like MATLAB's ``stepinfo``.
 
-Definitions (y0 = initial value, yf = steady-state value, Δ = yf − y0):
+Definitions (y0 = initial value, yt = the level the step goes to, Δ = yt − y0):
+- yt is the ``reference`` where the signal has one (a PID loop's measured signal: the step is
+  measured against what it was asked to reach, so a loop that never gets there shows it), else
+  the steady-state value ``y_final`` (the last sample unless given);
 - peak: max |y| sample (the signed value is reported), time to peak;
-- overshoot % = 100 (max(y) − yf)/Δ for Δ > 0 (mirrored for Δ < 0), undershoot likewise;
+- overshoot % = 100 (max(y) − yt)/Δ for Δ > 0 (mirrored for Δ < 0), undershoot likewise;
 - rise time: first crossing of y0 + 0.9 Δ minus first crossing of y0 + 0.1 Δ;
-- settling time: last time |y − yf| exceeds 2 % of |Δ| (of |yf| when Δ = 0), i.e. the time after
-  which the signal stays in the band;
-- steady-state value yf: the last sample unless given; steady-state error = reference − yf.
+- settling time: last time |y − yt| exceeds 2 % of |Δ|, i.e. the time after which the signal
+  stays in the band; NaN when it is still outside the band at the last sample;
+- a negligible step (|Δ| at most NEGLIGIBLE_STEP of the signal's scale, max(range, |y0|, |yt|):
+  a pulse that returns where it started, a constant) has no step metrics: overshoot,
+  undershoot, rise and settling time are None (JSON null), not a ratio of two tiny numbers;
+- steady-state error = reference − y_final.
 """
 from __future__ import annotations
 
@@ -15,7 +21,10 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["stepinfo", "crossing_time"]
+__all__ = ["stepinfo", "crossing_time", "NEGLIGIBLE_STEP"]
+
+#: a step below this share of the signal's scale is no step (the 2 % of the settling band)
+NEGLIGIBLE_STEP = 0.02
 
 
 def crossing_time(t: np.ndarray, y: np.ndarray, level: float, rising: bool = True) -> float:
@@ -32,42 +41,47 @@ def crossing_time(t: np.ndarray, y: np.ndarray, level: float, rising: bool = Tru
     return float(t[k - 1] + frac * (t[k] - t[k - 1]))
 
 
+def negligible_step(y: np.ndarray, y0: float, target: float) -> bool:
+    """True when the step y0 -> target is at most NEGLIGIBLE_STEP of the signal's scale."""
+    scale = max(float(y.max() - y.min()), abs(y0), abs(target))
+    return abs(target - y0) <= NEGLIGIBLE_STEP * scale
+
+
 def stepinfo(t: Any, y: Any, y_final: float | None = None, y_init: float | None = None,
              reference: float | None = None, settling: float = 0.02,
-             rise: tuple[float, float] = (0.1, 0.9)) -> dict[str, float]:
+             rise: tuple[float, float] = (0.1, 0.9)) -> dict[str, Any]:
     """Metrics of one signal (see module docstring). Times in the unit of ``t`` (s)."""
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     yf = float(y[-1]) if y_final is None else float(y_final)
     y0 = float(y[0]) if y_init is None else float(y_init)
-    d = yf - y0
+    target = yf if reference is None else float(reference)
+    d = target - y0
     k_max, k_min = int(np.argmax(y)), int(np.argmin(y))
     k_abs = int(np.argmax(np.abs(y)))
-    out: dict[str, float] = {
+    out: dict[str, Any] = {
         "initial": y0, "final": yf, "max": float(y[k_max]), "t_max": float(t[k_max]),
         "min": float(y[k_min]), "t_min": float(t[k_min]),
         "peak": float(y[k_abs]), "t_peak": float(t[k_abs]),
+        "step_to": "final value" if reference is None else "reference",
     }
-    if d != 0:
-        hi = (y.max() - yf) / d if d > 0 else (yf - y.min()) / -d
+    if negligible_step(y, y0, target):
+        out.update(overshoot_pct=None, undershoot_pct=None, rise_time=None, settling_time=None)
+    else:
+        hi = (y.max() - target) / d if d > 0 else (target - y.min()) / -d
         lo = (y0 - y.min()) / d if d > 0 else (y.max() - y0) / -d
         out["overshoot_pct"] = max(0.0, 100 * float(hi))
         out["undershoot_pct"] = max(0.0, 100 * float(lo))
         t_lo = crossing_time(t, y, y0 + rise[0] * d, rising=d > 0)
         t_hi = crossing_time(t, y, y0 + rise[1] * d, rising=d > 0)
         out["rise_time"] = t_hi - t_lo
-        band = settling * abs(d)
-    else:
-        out["overshoot_pct"] = out["undershoot_pct"] = 0.0
-        out["rise_time"] = math.nan
-        band = settling * abs(yf)
-    outside = np.flatnonzero(np.abs(y - yf) > band)
-    if outside.size == 0:
-        out["settling_time"] = float(t[0])
-    elif outside[-1] == len(y) - 1:
-        out["settling_time"] = math.nan  # never settles within the horizon
-    else:
-        out["settling_time"] = float(t[outside[-1] + 1])
+        outside = np.flatnonzero(np.abs(y - target) > settling * abs(d))
+        if outside.size == 0:
+            out["settling_time"] = float(t[0])
+        elif outside[-1] == len(y) - 1:
+            out["settling_time"] = math.nan  # never settles within the horizon
+        else:
+            out["settling_time"] = float(t[outside[-1] + 1])
     if reference is not None:
         out["reference"] = float(reference)
         out["steady_state_error"] = float(reference) - yf

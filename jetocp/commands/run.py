@@ -7,6 +7,7 @@ Nothing is left behind when the scenario is invalid (exit 2) or the integrator f
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from ..cli import add_scenario_args
@@ -35,8 +36,10 @@ def run(args: argparse.Namespace) -> int:
     for key in ("z_m", "v_x_m_s", "v_xy_m_s", "mdot_kg_s", "auv_v_xy_m_s", "distance_m"):
         if key in m:
             k = m[key]
+            vs = f" (vs reference {k['reference']:g})" if k["step_to"] == "reference" else ""
             print(f"  {key:16s} final {k['final']:10.4g}  max {k['max']:10.4g} at {k['t_max']:6.2f} s"
-                  f"  overshoot {k['overshoot_pct']:6.2f} %  settling {k['settling_time']:6.2f} s")
+                  f"  overshoot {_value(k['overshoot_pct'], '%')}  settling "
+                  f"{_value(k['settling_time'], 's')}{vs}")
     if "distance_m" in res.signals:
         tr = res.tracking()
         print(f"  hose: max 3D distance {tr['max_distance_m']:.2f} m at {tr['t_max_distance_s']:.2f} s"
@@ -51,3 +54,8 @@ def run(args: argparse.Namespace) -> int:
               f"{'settled' if ss['settled'] else 'NOT settled'}): {vals}")
     print(f"wrote {out}/timeseries.csv, summary.json and figures")
     return 0
+
+
+def _value(v: float | None, unit: str) -> str:
+    """'  2.20 %', or '   n/a' where a metric has no value (no step, never settles)."""
+    return f"{v:6.2f} {unit}" if v is not None and math.isfinite(v) else f"{'n/a':>6s}"
