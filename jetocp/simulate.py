@@ -45,6 +45,7 @@ import casadi as ca
 import numpy as np
 
 from .codegen import compiled
+from .domain import check_initial_state, limit_warnings, trajectory_warnings
 from .control import Blocks, pid, signal_block
 from .errors import InputError, SolverError
 from .metrics import stepinfo
@@ -53,10 +54,11 @@ from .params import SECTIONS, Parameters, numeric_names
 from .scenario import Scenario, check_keys, closest, load_scenario, load_toml, set_path, split_overrides
 
 __all__ = ["simulate", "simulate_batch", "SimResult", "BatchResult", "System", "build_system",
-           "load_sim_scenario", "SIM_TABLES", "integrate", "Integrator"]
+           "load_sim_scenario", "SIM_TABLES", "integrate", "Integrator", "run_memory",
+           "batch_memory", "check_batch_memory"]
 
 SIM_KEYS = ["t_end", "dt", "integrator", "rtol", "atol", "rk4_steps", "max_num_steps",
-            "allow_unreachable_reference"]
+            "allow_unreachable_reference", "steady_state", "steady_state_budget_s"]
 BODY_KEYS = {"jetpack": ["model", "initial", "inputs"],
              "auv": ["model", "initial", "inputs", "float_at_surface"]}
 SIM_TABLES: dict[str, Any] = {"simulation": SIM_KEYS, "jetpack": BODY_KEYS["jetpack"],
@@ -66,6 +68,11 @@ SEGMENT = 2000          # output samples per integrator call while no body rests
 FIRST_SEGMENT = 20000   # a run's first flying segment: the whole horizon up to this length
 COMPILE_MIN_SAMPLES = 50  # batches from this size evaluate their metrics' signals in C
 MAX_SAMPLES = 2_000_000 # output samples of one run (memory: nx x 8 bytes each)
+SIGNAL_BLOCK = 5000     # output samples per mapped signal evaluation
+RUN_FIXED_BYTES = 32e6  # a run's memory besides its samples (SX graph, CVODES objects, maps)
+STEADY_T_MORE = 600.0   # s the steady-state continuation integrates on after the run
+STEADY_BUDGET_S = 2.0   # s of wall clock it may take by default
+S_MIN = 200             # steps per output interval the continuation allows at first
 REST_SEGMENT = 100      # output samples per integrator call while a body rests
 FREEZE_DEPTH = 1e-3     # m past the surface at which the ODE of a flying body freezes
 FREEZE_WIDTH = 1e-5     # m, width of that (smooth) gate
@@ -255,18 +262,37 @@ class System:
     divergence_hint: str = ""     # added to a divergence error where a velocity is negative
     lim_fun: Any = None           # (Function (p, q) -> limits, column names)
     param_checks: list = field(default_factory=list, repr=False)  # f(params): checks of values
+    # PID loops with a measured signal: (block key, measure, ref column, error column, unit,
+    # error sign), for the reference-not-reached check of jetocp.domain
+    tracked: list = field(default_factory=list, repr=False)
+    # PID limits given in the scenario: (key, input, q index lower, q index upper, angle) and
+    # the actuators' own limits as a Function p -> [lo, hi, ...] in the same order
+    user_limits: list = field(default_factory=list, repr=False)
+    actuator_limits: Any = None
 
     def eval_signals(self, X: np.ndarray, pv: np.ndarray, qv: np.ndarray,
                      R: np.ndarray) -> np.ndarray:
-        """All signals on every column of X (nx, n) -> (n_signals, n), in one mapped call
-        through the buffer interface (8x faster than the plain wide call with DM output)."""
+        """All signals on every column of X (nx, n) -> (n_signals, n), in mapped calls through
+        the buffer interface (8x faster than the plain wide call with DM output) of at most
+        SIGNAL_BLOCK columns: one map over a long run (2e5 samples) took 8.8 s and 950 MB
+        where blocks of 5000 take 1.3 s and the output's own size (bit-identical values)."""
         n = X.shape[1]
+        if n <= SIGNAL_BLOCK:
+            return _fast_call(self._signal_map(n), {0: X, 1: pv, 2: qv, 3: R})
+        out = np.empty((len(self.signal_names), n))
+        for a in range(0, n, SIGNAL_BLOCK):
+            b = min(n, a + SIGNAL_BLOCK)
+            out[:, a:b] = _fast_call(self._signal_map(b - a), {0: X[:, a:b], 1: pv, 2: qv,
+                                                               3: R[:, a:b]})
+        return out
+
+    def _signal_map(self, n: int) -> ca.Function:
         F = self._maps.get(n)
         if F is None:
             F = self._maps[n] = self.signals.map("signals_map", "serial", n, [1, 2], [])
             if len(self._maps) > 8:
                 self._maps.pop(next(iter(self._maps)))
-        return _fast_call(F, {0: X, 1: pv, 2: qv, 3: R})
+        return F
 
     @property
     def nx(self) -> int:
@@ -361,6 +387,9 @@ def build_system(sc: Scenario) -> System:
             names[f"{b}.{s}"] = e
     # 2) inputs
     param_checks: list[Any] = []      # checks of parameter values (re-run on a memo hit)
+    tracked: list[tuple[str, str, str, str, str, int]] = []
+    user_limits: list[tuple[str, str, int, int, bool]] = []
+    actuator_exprs: list[Any] = []
     sig: dict[str, Any] = {}
     refs: dict[str, float] = {}
     limits: dict[str, tuple[Any, Any]] = {}
@@ -404,6 +433,8 @@ def build_system(sc: Scenario) -> System:
                     mcol = pre + meas
                     sig[_col(mcol + "_ref", mu)] = terms.reference
                     sig[_col(mcol + "_error", mu)] = terms.error
+                    tracked.append((iw, meas, _col(mcol + "_ref", mu), _col(mcol + "_error", mu),
+                                    mu, int(spec.get("error_sign", 1))))
                     r = spec.get("reference")
                     rv = r if isinstance(r, (int, float)) and not isinstance(r, bool) else (
                         r.get("value") if isinstance(r, Mapping) and r.get("type", "constant")
@@ -418,6 +449,12 @@ def build_system(sc: Scenario) -> System:
                                                     where=iw)
                             chk(params)
                             param_checks.append(chk)
+                lkey = "limits_deg" if angle else "limits"
+                if lkey in spec:
+                    user_limits.append((f"{iw}.{lkey}", iname,
+                                        blocks.q_names.index(f"{iw}.{lkey}[0]"),
+                                        blocks.q_names.index(f"{iw}.{lkey}[1]"), angle))
+                    actuator_exprs += [lim[0], lim[1]]
                 s = 180 / math.pi if angle else 1.0
                 sig[_col(pre + iname + "_cmd", "deg" if angle else "kg/s")] = s * terms.unsaturated
             else:
@@ -518,10 +555,10 @@ def build_system(sc: Scenario) -> System:
             if not isinstance(fl, bool):
                 raise InputError(f"{bw}.float_at_surface: expected true/false")
             z_init = tb.get("initial", {}).get("z", 0.0)
-            if fl and "z" in snames and isinstance(z_init, (int, float)) and z_init > 0:
-                raise InputError(f"{bw}.initial.z = {z_init}: above the water: the floating AUV "
-                                 f"must start on or below the surface (z <= 0), or set "
-                                 f"float_at_surface = false")
+            if "z" in snames and isinstance(z_init, (int, float)) and z_init > 0:
+                # also without the float: the model has no flight in the air for the AUV
+                raise InputError(f"{bw}.initial.z = {z_init}: above the water: the AUV must "
+                                 f"start on or below the surface (z <= 0)")
             if fl and "z" in snames:
                 zi, vi = snames.index("z"), snames.index("v_z")
                 surfaces_spec.append((b, zi, vi, -1))
@@ -530,6 +567,9 @@ def build_system(sc: Scenario) -> System:
                 sig["auv_a_z_m_s2"] = (1 - r) * sig["auv_a_z_m_s2"]
                 sig["auv_net_force_z_N"] = (1 - r) * sig["auv_net_force_z_N"]
         xdots[b] = xdot
+    chk = functools.partial(check_initial_state, tables=sc.tables, where=where)
+    chk(params)
+    param_checks.append(chk)
     if "jetpack" in kin and "auv" in kin and not allow_unreach:
         chk = functools.partial(_check_auv_follows, tables=sc.tables, where=where)
         chk(params)
@@ -608,7 +648,10 @@ def build_system(sc: Scenario) -> System:
                   surfaces=surfaces, modes=modes, acc_free=acc_free_f, signal_expr=sig_expr,
                   energy_names=[n for n, _ in energies], energy_index=e_index,
                   references=refs, limits=lim_num, x0_fun=x0_f,
-                  lim_fun=(lim_f, lim_names), param_checks=param_checks,
+                  lim_fun=(lim_f, lim_names), param_checks=param_checks, tracked=tracked,
+                  user_limits=user_limits, actuator_limits=ca.Function(
+                      "actuator_limits", [p], [ca.vertcat(*actuator_exprs)]
+                  ) if actuator_exprs else None,
                   divergence_hint=(
                       "the preset's drag convention model.drag_sign = 'thesis' (Eq 6.5 as "
                       "printed: k v^2 without the sign) pushes a body moving in a negative "
@@ -790,6 +833,27 @@ def _options(sc: Scenario) -> tuple[float, float, IntegratorOptions]:
     return t_end, dt, o
 
 
+def _steady_options(sc: Scenario) -> tuple[bool, float]:
+    """[simulation] steady_state (true/false) and steady_state_budget_s (wall clock, s)."""
+    from .scenario import get_number
+    where = f"{sc.raw.get('_where', 'scenario')} [simulation]"
+    sim = sc.tables.get("simulation", {})
+    on = sim.get("steady_state", True)
+    if not isinstance(on, bool):
+        raise InputError(f"{where}.steady_state = {on!r}: expected true or false")
+    budget = get_number(sim, "steady_state_budget_s", where, STEADY_BUDGET_S, lo=0,
+                        lo_open=True, hi=3600, unit="s")
+    return on, budget
+
+
+def run_memory(system: System, n_samples: int) -> float:
+    """Bytes a run of ``n_samples`` output samples holds at its peak: the states (the
+    integrator's result, X and SimResult.states: 3 copies), the modes and every signal, plus a
+    few samples' worth of metric temporaries, plus RUN_FIXED_BYTES for the system itself
+    (measured for combined Run 9: ~10 MB, and 1255 bytes per sample against these 1488)."""
+    return RUN_FIXED_BYTES + 8.0 * n_samples * (3 * system.nx + 2 + len(system.signal_names) + 4)
+
+
 def _dt_hint(t_end: float, dt: float) -> str:
     """' (e.g. dt = 0.05 s)': the round step (1, 2, 2.5, 5 x 10^k) nearest dt dividing t_end."""
     cands = [m * 10.0 ** e for e in range(-6, 5) for m in (1, 2, 2.5, 5)]
@@ -882,15 +946,16 @@ def initial_modes(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.ndarray
 
 def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
               p_values: np.ndarray | None = None, q_values: np.ndarray | None = None,
-              x0: np.ndarray | None = None, integ: Integrator | None = None
-              ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+              x0: np.ndarray | None = None, integ: Integrator | None = None,
+              progress: str | None = None) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Integrate a system on the output grid 0, dt, ..., t_end with the water surface handled
     as modes: an impact (a flying body reaching z = 0) is located by bisection and resets the
     heave velocity to 0; a resting body lifts off exactly when its free heave acceleration
     turns positive (thrust > weight for the jetpack).
 
     Returns (t, X with one column per sample, statistics incl. ``rest`` per sample and the
-    impact / lift-off instants)."""
+    impact / lift-off instants). ``progress``: the label of a progress bar over the samples
+    (updated after each integrator call: a run up to FIRST_SEGMENT samples is one call)."""
     integ = integ or Integrator(system, opts)
     pv = system.p_values if p_values is None else np.asarray(p_values, float)
     qv = system.q_values if q_values is None else np.asarray(q_values, float)
@@ -910,7 +975,12 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
                              "n_steps": 0, "n_rhs_evals": 0, "impacts": [], "liftoffs": [],
                              "segments": 0}
     t0 = time.perf_counter()
-    rest = _advance(system, integ, X, R, t, 0, n, rest, pv, qv, stats)
+    if progress is None:
+        rest = _advance(system, integ, X, R, t, 0, n, rest, pv, qv, stats)
+    else:
+        from .output import Progress
+        with Progress(n, progress) as bar:
+            rest = _advance(system, integ, X, R, t, 0, n, rest, pv, qv, stats, bar=bar)
     stats["wall_time_s"] = time.perf_counter() - t0
     stats["rest"] = R
     return t, X, stats
@@ -936,10 +1006,11 @@ def _check_finite_start(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.n
 
 def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, t: np.ndarray,
              k: int, k_end: int, rest: np.ndarray, pv: np.ndarray, qv: np.ndarray,
-             stats: dict[str, Any], filled: int | None = None) -> np.ndarray:
+             stats: dict[str, Any], filled: int | None = None, bar: Any = None) -> np.ndarray:
     """Fill X[:, k+1 .. k_end] (and the modes R) from X[:, k]; returns the modes at k_end.
     ``filled``: X[:, k+1 .. filled] already holds an integration from X[:, k] in the current
-    modes (a mapped batch call); it is checked for events and continued from there."""
+    modes (a mapped batch call); it is checked for events and continued from there.
+    ``bar``: a Progress updated with the samples done."""
     pq = np.concatenate([pv, qv])
     n = k_end
     rest = rest.copy()
@@ -975,6 +1046,8 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
                               f"{t[bad - 1]:.6g} s and {t[bad]:.6g} s: state '{bad_state}' is "
                               f"not finite (or beyond 1e15){hint}", _partial(t, X, bad))
         ev = _first_event(system, X, t, k, last, rest, pv, qv)
+        if bar is not None:
+            bar.update((last if ev is None else ev[0]) - k)
         if ev is None:
             R[:, k + 1:last + 1] = rest[:, None]
             k = last
@@ -1223,40 +1296,53 @@ class SimResult:
     references: dict[str, float] = field(default_factory=dict)
     limits: dict[str, tuple[float, float]] = field(default_factory=dict)
     states: dict[str, np.ndarray] = field(default_factory=dict)
+    #: where the run left the physical domain: {code, message, t_s} (jetocp.domain)
+    warnings: list[dict[str, Any]] = field(default_factory=list)
     _origin: Any = field(default=None, repr=False)      # (system, p values, q values)
 
     @property
     def name(self) -> str:
         return self.scenario.name
 
-    def steady_state(self, t_more: float = 600.0, tol: float = 1e-11) -> dict[str, Any]:
+    def steady_state(self, t_more: float = STEADY_T_MORE, tol: float = 1e-11,
+                     budget_s: float | None = None) -> dict[str, Any]:
         """The run's steady state: integration continued from its last sample for ``t_more``
         seconds more at rtol = atol = ``tol`` (what jetocp validate compares with the closed
         forms of jetocp.steady to 1e-6; the dissertation's horizons of 50-120 s end up to
         0.5 % short of it). ``settled``: the largest rate of the velocity, altitude and
-        controller states at the end is below 1e-7 (positions, energies and time grow)."""
+        controller states at the end is below 1e-7 (positions, energies and time grow).
+
+        Bounded by ``budget_s`` seconds of wall clock (default [simulation]
+        steady_state_budget_s): a very stiff loop (a gain of 1e6 chattering on a limit) took
+        76 s for the 600 s, with P = 1e8 over 450 s. See :func:`_continue`; ``status`` is
+        "settled", "not settled" or "out of time" (then ``t_s`` says how far it got and
+        ``reason`` why it stopped)."""
         if self._origin is None:
             raise ValueError("steady_state needs a result of simulate()")
         system, pv, qv = self._origin
-        x_end = np.array([self.states[n][-1] for n in system.x_names])
+        budget = _steady_options(self.scenario)[1] if budget_s is None else float(budget_s)
         _, _, opts = _options(self.scenario)
-        opts = IntegratorOptions(method="cvodes", rtol=tol, atol=tol,
-                                 max_num_steps=max(opts.max_num_steps, 100000))
-        dt = t_more / 600
-        t, X, st = integrate(system, t_more, dt, opts, pv, qv, x0=x_end)
-        R = st["rest"][:, -1:]
-        y = system.eval_signals(X[:, -1:], pv, qv, R)[:, 0]
+        x0 = np.array([self.states[n][-1] for n in system.x_names])
+        start = time.perf_counter()
+        x, rest, done, impacts, reason = _continue(system, pv, qv, x0, t_more, tol,
+                                                   max(opts.max_num_steps, 100000), budget)
+        y = system.eval_signals(x[:, None], pv, qv, rest[:, None])[:, 0]
         f = system._maps.get("rhs")
         if f is None:
             f = system._maps["rhs"] = ca.Function("rhs0", [system.x, system.p, system.q,
                                                            system.modes], [system.rhs])
-        rate = f(X[:, -1], pv, qv, R[:, 0]).full().ravel()
+        rate = f(x, pv, qv, rest).full().ravel()
         free = {"x", "y", "t"}
         idx = [i for i, n in enumerate(system.x_names)
                if not n.startswith("energy.") and n.split(".")[-1] not in free]
         mr = float(np.max(np.abs(rate[idx]))) if idx else 0.0
-        return {"t_s": float(self.t[-1] + t_more), "settled": bool(mr < 1e-7),
-                "max_rate": mr, "impacts_after_end": len(st["impacts"]),
+        settled = bool(mr < 1e-7)
+        return {"t_s": float(self.t[-1] + done), "t_target_s": float(self.t[-1] + t_more),
+                "status": "out of time" if reason else
+                          "settled" if settled else "not settled",
+                **({"reason": reason} if reason else {}),
+                "settled": settled, "max_rate": mr, "impacts_after_end": impacts,
+                "wall_time_s": time.perf_counter() - start, "budget_s": budget,
                 "signals": {n: float(v) for n, v in zip(system.signal_names, y)
                             if n != "t_s"}}
 
@@ -1278,7 +1364,9 @@ class SimResult:
         return out
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready summary: scenario, metrics per signal, energies, solver statistics."""
+        """JSON-ready summary: scenario, metrics per signal (overshoot and settling against the
+        reference where a signal has one: ``step_to``), energies, solver statistics, the
+        steady state and the ``warnings`` (jetocp.domain: where the run left the domain)."""
         sc = self.scenario
         return {
             "scenario": sc.name, "description": sc.description, "preset": sc.params.name,
@@ -1288,16 +1376,20 @@ class SimResult:
             "solver": {k: v for k, v in self.stats.items()},
             **({"tracking": self.tracking()} if "distance_m" in self.signals else {}),
             **({"steady_state": self._steady_summary()} if self.references else {}),
+            "warnings": list(self.warnings),
         }
 
     def _steady_summary(self) -> dict[str, Any]:
         cached = self.__dict__.get("_steady_cache")
         if cached is not None:
             return cached
+        if not _steady_options(self.scenario)[0]:
+            return {"status": "off", "reason": "[simulation] steady_state = false "
+                                               "(jetocp run --no-steady-state)"}
         try:
             ss = self.steady_state()
         except (SolverError, InputError, ValueError) as exc:
-            return {"error": str(exc)}
+            return {"status": "failed", "error": str(exc)}
         keep = [k for k in ("z_m", "v_x_m_s", "v_y_m_s", "v_xy_m_s", "mdot_kg_s", "alpha_deg",
                             "thrust_N", "pump_power_W", "hose_velocity_m_s", "reynolds",
                             "auv_z_m", "auv_mdot_p_kg_s", "auv_delta_r_deg", "auv_thrust_N",
@@ -1351,34 +1443,98 @@ def result_from_states(system: System, sc: Scenario, t: np.ndarray, X: np.ndarra
 
     def compute() -> dict[str, np.ndarray]:
         Y = system.eval_signals(X, pv, qv, R)
-        return {nm: Y[i].copy() for i, nm in enumerate(system.signal_names)}
+        return {nm: Y[i] for i, nm in enumerate(system.signal_names)}   # rows: no 2nd copy
 
     signals = LazySignals(system.signal_names, compute)
     energies = {nm: float(X[i, -1]) for nm, i in zip(system.energy_names, system.energy_index)}
     states = {nm: X[i].copy() for i, nm in enumerate(system.x_names)}
     stats = {k: v for k, v in stats.items() if k != "rest"}
+    warnings = limit_warnings(system, pv, qv) + trajectory_warnings(system, t, X, R, pv, qv)
     return SimResult(t=t, signals=signals, energies=energies, stats=stats, scenario=sc,
                      references=dict(system.references), limits=dict(system.limits),
-                     states=states, _origin=(system, pv, qv))
+                     states=states, warnings=warnings, _origin=(system, pv, qv))
+
+
+def _continue(system: System, pv: np.ndarray, qv: np.ndarray, x: np.ndarray, t_more: float,
+              tol: float, max_steps: int, budget: float
+              ) -> tuple[np.ndarray, np.ndarray, float, int, str]:
+    """Integrate on from x for t_more s (output step t_more / 600) within ``budget`` s of wall
+    clock. What bounds a CVODES call is its number of steps: at most S per output interval
+    (max_num_steps), so a window of m intervals costs at most m S c (c: the wall time per
+    step, the least measured: call overheads only add to it). Windows are sized to a quarter
+    of the budget left (a failing window can cost twice its steps: it is redone interval by
+    interval up to the failure) and grow at most 8x;
+    S is 10x the steps an interval of the last window needed (at least S_MIN). An interval
+    that needs more (a gain chattering on a limit) fails, the window is discarded (the
+    simulator would redo it with fixed-step RK4) and S grows 16x (up to ``max_steps``), until
+    one interval of S steps no longer fits the budget left.
+    Returns (state, modes, seconds done, impacts, '' or why it stopped early)."""
+    from . import interrupts
+    grid = t_more / 600
+    n_left, done, impacts, rest = 600, 0.0, 0, np.zeros(2)
+    S, c, m = S_MIN, 0.0, 1
+    integs: dict[int, Integrator] = {}
+    start = time.perf_counter()
+    while n_left > 0:
+        left = budget - (time.perf_counter() - start)
+        if left <= 0 or S * c > left:
+            return x, rest, done, impacts, f"[simulation] steady_state_budget_s = {budget:g} s"
+        if c > 0:
+            m = max(1, min(n_left, 8 * m, int(0.25 * left / (S * c))))
+            if m < n_left:       # powers of 2: few CVODES objects to build
+                m = 1 << (m.bit_length() - 1)
+        w = t_more - done if m == n_left else m * grid
+        integ = integs.get(S) or integs.setdefault(S, Integrator(system, IntegratorOptions(
+            method="cvodes", rtol=tol, atol=tol, max_num_steps=S)))
+        integ.function(m)        # built outside the timing (~1 ms, not a cost per step)
+        t0 = time.perf_counter()
+        _, X, st = integrate(system, w, w / m, integ.opts, pv, qv, x0=x, integ=integ)
+        interrupts.check()
+        wall = time.perf_counter() - t0
+        if st.get("rk4_fallback_intervals"):
+            if S >= max_steps:
+                return x, rest, done, impacts, (f"the integrator fails within {max_steps} "
+                                                f"steps per {grid:g} s")
+            c = min(c or math.inf, wall / S)    # the failed interval alone took S steps
+            S = min(max_steps, 16 * S)
+            continue
+        c = min(c or math.inf, wall / max(1, st["n_steps"]))
+        # S follows the need (a failure raises it), in powers of 4: each S is an Integrator
+        # whose CVODES objects (one per segment length, ~12 ms each) are built once
+        S = min(max_steps, S_MIN * 4 ** max(0, math.ceil(
+            math.log(max(1, 10 * st["n_steps"] / m) / S_MIN, 4))))
+        x, rest, done = X[:, -1], st["rest"][:, -1], done + w
+        impacts += len(st["impacts"])
+        n_left -= m
+    return x, rest, done, impacts, ""
 
 
 def simulate(scenario: Scenario | str | Path | Mapping[str, Any],
-             overrides: Sequence[str] | None = None) -> SimResult:
+             overrides: Sequence[str] | None = None, *, progress: bool = False) -> SimResult:
     """Simulate a scenario (path, dict or :class:`Scenario`) with optional ``--set`` overrides.
 
-    Raises InputError for a bad scenario, SolverError (with the partial run in ``.result``) when
-    the integrator fails or the loop diverges to non-finite values."""
+    Raises InputError for a bad scenario or a run that would not fit in memory (estimated
+    before integrating, :func:`run_memory`), SolverError (with the partial run in ``.result``)
+    when the integrator fails or the loop diverges to non-finite values. ``progress``: a
+    progress bar (jetocp.output.Progress) over the integrator's segments."""
+    from .resources import check_memory
     sc = load_sim_scenario(scenario, overrides)
     try:
         t_end, dt, opts = _options(sc)
+        _steady_options(sc)
         system, integ = _system_and_integrator(sc, opts)
         if sc.tables.get("plots") is not None:       # (the memo key leaves the plots out)
             check_plots(sc.tables["plots"], system.signal_names,
                         f"{sc.raw.get('_where', 'scenario')} [plots]")
+        n = int(round(t_end / dt)) + 1
+        check_memory(run_memory(system, n), f"run {sc.name}: {n} samples x {system.nx} states "
+                     f"and {len(system.signal_names)} signals", "a larger [simulation] dt (the "
+                     "output step; the integrator chooses its own steps) or a shorter t_end")
     except InputError as exc:
         raise _located(exc, sc.path) from None
     try:
-        t, X, stats = integrate(system, t_end, dt, opts, integ=integ)
+        t, X, stats = integrate(system, t_end, dt, opts, integ=integ,
+                                progress=f"run {sc.name}" if progress else None)
     except InputError as exc:
         raise _located(exc, sc.path) from None
     return result_from_states(system, sc, t, X, stats)
@@ -1537,6 +1693,8 @@ class BatchResult:
     values: np.ndarray                      # (N, len(keys))
     metrics: dict[str, np.ndarray]          # column -> (N,) e.g. 'z_m.max', 'energy.pump_hydraulic_J'
     stats: dict[str, Any]
+    #: domain warnings over all samples by code (jetocp.domain); per sample: metrics['warnings']
+    warnings: dict[str, int] = field(default_factory=dict)
 
     def table(self) -> dict[str, Any]:
         cols: dict[str, Any] = {"sample": np.arange(self.values.shape[0])}
@@ -1546,8 +1704,12 @@ class BatchResult:
         return cols
 
     def summary(self) -> dict[str, Any]:
+        w = self.metrics.get("warnings", np.zeros(0))
         out: dict[str, Any] = {"scenario": self.scenario.name, "samples": int(self.values.shape[0]),
-                               "varied": self.keys, "solver": self.stats, "metrics": {}}
+                               "varied": self.keys, "solver": self.stats, "metrics": {},
+                               "warnings": {"total": int(sum(self.warnings.values())),
+                                            "samples_with_warnings": int(np.sum(w > 0)),
+                                            "by_code": dict(self.warnings)}}
         for k, v in self.metrics.items():
             v = np.asarray(v, float)
             f = v[np.isfinite(v)]
@@ -1622,6 +1784,35 @@ def _validate_batch_sets(sc: Scenario, system: System, keys: Sequence[str], PV: 
                 raise InputError(f"batch sample {i} ({vals}): {exc}") from None
 
 
+def batch_memory(system: System, n_sets: int, n_samples: int, n_signals: int,
+                 chunk: int = 32) -> float:
+    """Bytes a batch holds at its peak: per set the parameter and block-parameter rows, the
+    initial state, the drawn values and ~6 Python floats per metric column (48 bytes each,
+    lists until the end) plus its statistics dict; one chunk of trajectories and modes
+    (bounded to ~256 MB) and one set's metric signals."""
+    per_set = (8 * (len(system.p_values) + len(system.q_values) + system.nx + 8)
+               + 48 * (6 * n_signals + len(system.energy_names) + 2) + 1000)
+    traj = (min(chunk, n_sets, max(1, int(256e6 // (8 * system.nx * n_samples))))
+            * 8 * n_samples * (2 * system.nx + 4) + 8 * n_samples * n_signals)
+    return float(n_sets) * per_set + traj
+
+
+def check_batch_memory(scenario: Scenario | str | Path | Mapping[str, Any],
+                       overrides: Sequence[str] | None, n_sets: int,
+                       signals: Sequence[str] = BATCH_SIGNALS) -> None:
+    """InputError (exit 2) when a batch of ``n_sets`` would not fit in memory: called before
+    the sets are drawn (1e8 sets of 2 keys are 1.6 GB already) and again by simulate_batch."""
+    from .resources import check_memory
+    sc = load_sim_scenario(scenario, overrides)
+    t_end, dt, opts = _options(sc)
+    system, _ = _system_and_integrator(sc, opts)
+    n = int(round(t_end / dt)) + 1
+    want = [s_ for s_ in signals if s_ in system.signal_names]
+    check_memory(batch_memory(system, n_sets, n, len(want)),
+                 f"batch {sc.name}: {n_sets} sets of {n} samples",
+                 "fewer sets (--samples) or a larger [simulation] dt")
+
+
 def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                    samples: Mapping[str, Sequence[float]], overrides: Sequence[str] | None = None,
                    *, threads: int = 2, chunk: int = 32, progress: bool = True,
@@ -1632,7 +1823,10 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     or any block parameter of the scenario (``jetpack.inputs.mdot.P``, ``jetpack.initial.z``;
     see ``System.q_names``). The integrator Function is mapped over the samples with
     ``Function.map(n, "thread", threads)``; a sample with a surface event in a segment is
-    finished serially with the exact event handling of :func:`integrate`."""
+    finished serially with the exact event handling of :func:`integrate`. Each set's
+    domain warnings (jetocp.domain) are counted in ``metrics['warnings']``."""
+    import contextlib
+
     from .output import Progress
     sc = load_sim_scenario(scenario, overrides)
     system = build_system(sc)
@@ -1645,6 +1839,7 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     N = len(samples[keys[0]])
     if N < 1 or any(len(samples[k]) != N for k in keys):
         raise InputError("batch: every varied key needs the same number of values (>= 1)")
+    check_batch_memory(sc, None, N, signals)
     PV = np.tile(system.p_values, (N, 1))
     QV = np.tile(system.q_values, (N, 1))
     for k in keys:
@@ -1742,8 +1937,9 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                     Rc[j, :, k + 1:last + 1] = rc[j][:, None]
         return Xc, Rc
 
-    with Progress(len(chunks), f"batch {sc.name} x{N}",
-                  delay=1.0 if progress else math.inf) as bar:
+    warn_codes: dict[str, int] = {}
+    with (Progress(len(chunks), f"batch {sc.name} x{N}") if progress
+          else contextlib.nullcontext()) as bar:
         for ci, (a, b) in enumerate(chunks):
             how = mode
             if mode == "calibrate":
@@ -1766,6 +1962,12 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
             tm = time.perf_counter()
             for j in range(b - a):
                 i = a + j
+                warns = limit_warnings(system, PV[i], QV[i])
+                if np.all(np.isfinite(Xc[j])):
+                    warns += trajectory_warnings(system, t, Xc[j], Rc[j], PV[i], QV[i])
+                for w_ in warns:
+                    warn_codes[w_["code"]] = warn_codes.get(w_["code"], 0) + 1
+                cols.setdefault("warnings", []).append(len(warns))
                 if not np.all(np.isfinite(Xc[j])):
                     for s_ in want:
                         for mk in ("final", "max", "t_max", "min", "overshoot_pct",
@@ -1782,7 +1984,8 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                 for e, jj in zip(system.energy_names, system.energy_index):
                     cols.setdefault(f"energy.{e}", []).append(float(Xc[j, jj, -1]))
             t_metrics += time.perf_counter() - tm
-            bar.update()
+            if bar is not None:
+                bar.update(1)
     stats["wall_time_s"] = t_int
     stats["metrics_time_s"] = t_metrics
     stats["parallel"] = (f"thread map x{threads}" if mode == "thread" else "serial loop") + (
@@ -1794,4 +1997,5 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     vals = np.column_stack([PV[:, pnames.index(k)] if k in pnames
                             else QV[:, system.q_names.index(k)] for k in keys])
     return BatchResult(scenario=sc, keys=keys, values=vals,
-                       metrics={k: np.asarray(v, float) for k, v in cols.items()}, stats=stats)
+                       metrics={k: np.asarray(v, float) for k, v in cols.items()}, stats=stats,
+                       warnings=warn_codes)

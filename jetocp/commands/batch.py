@@ -5,13 +5,17 @@ SCENARIO is a batch file (kind = "batch": base scenario, samples, seed, [vary.<k
 dist = "uniform" (low, high) or "normal" (mean, std)) or a simulate scenario plus --vary or
 --table (CSV, one column per key: a parameter such as jetpack.m_dry or a block parameter such
 as jetpack.inputs.mdot.P). Writes DIR/batch.csv (one row per sample: varied values and
-metrics), DIR/summary.json (statistics per metric) and DIR/histograms.png.
+metrics, and the number of domain warnings: the pack above the hose length, out of the hose's
+reach, long on the water, a reference not reached...), DIR/summary.json (statistics per metric,
+the warnings by code) and DIR/histograms.png. The memory a batch needs is estimated before the
+sets are drawn; beyond a safe share of the available memory it is refused (exit 2).
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import math
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -127,8 +131,10 @@ def run(args: argparse.Namespace) -> int:
         vary = {}
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed = {seed!r}: expected a non-negative integer")
-    if not isinstance(n, int) or isinstance(n, bool) or n < 1 or n > 10 ** 6:
-        raise InputError(f"samples = {n!r}: expected an integer in [1, 1e6]")
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise InputError(f"samples = {n!r}: expected an integer >= 1")
+    from ..simulate import check_batch_memory
+    check_batch_memory(base_path, overrides, n)     # before drawing: what bounds n is memory
     rng = np.random.default_rng(seed)
     samples: dict[str, np.ndarray] = {}
     for key, spec in vary.items():
@@ -179,6 +185,11 @@ def run(args: argparse.Namespace) -> int:
             s = summ[k]
             print(f"  {k:28s} mean {s['mean']:10.4g}  p05 {s['p05']:10.4g}  p95 {s['p95']:10.4g}")
     print(f"wrote {out}/batch.csv, summary.json, histograms.png")
+    w = res.summary()["warnings"]
+    if w["total"]:
+        codes = ", ".join(f"{k} {v}" for k, v in sorted(w["by_code"].items()))
+        print(f"jetocp: warning: {w['samples_with_warnings']} of {N} samples have warnings "
+              f"({codes}); see the 'warnings' column of {out}/batch.csv", file=sys.stderr)
     return 0
 
 

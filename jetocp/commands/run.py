@@ -1,14 +1,21 @@
 """`jetocp run SCENARIO.toml [--out DIR] [--set KEY=VALUE ...]`: simulate one scenario.
 
 Writes DIR/timeseries.csv (t_s, then one column per signal, unit in the name), DIR/summary.json
-(stepinfo metrics per signal, energies, solver statistics) and the scenario's figures (PNG).
+(stepinfo metrics per signal, energies, solver statistics, the steady state, warnings) and the
+scenario's figures (PNG). Closed loops are integrated on after the run to report their steady
+state, within [simulation] steady_state_budget_s of wall clock (2 s; --no-steady-state skips
+it). A run that leaves the physical domain (the pack above the hose length, the AUV out of the
+hose's reach or above the water, the pack on the water for long, a reference not reached)
+prints one 'jetocp: warning:' line each, stored under 'warnings' in summary.json; exit 0.
 Nothing is left behind when the scenario is invalid (exit 2) or the integrator fails (exit 3).
 """
 from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
+from typing import Any
 
 from ..cli import add_scenario_args
 
@@ -17,12 +24,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="simulate a scenario (closed-loop PID, open loop, combined)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_scenario_args(p, "'simulate'", example=", e.g. scenarios/model1_open_loop_1d.toml")
+    p.add_argument("--no-steady-state", action="store_true",
+                   help="skip the steady-state continuation (same as --set "
+                        "simulation.steady_state=false)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..simulate import simulate
-    res = simulate(args.scenario, args.overrides)
+    overrides = list(args.overrides)
+    if args.no_steady_state:
+        overrides.append("simulation.steady_state=false")
+    res = simulate(args.scenario, overrides, progress=True)
     out = Path(args.out) if args.out else Path("results") / res.name
     if not args.no_figures:
         import matplotlib
@@ -48,14 +61,30 @@ def run(args: argparse.Namespace) -> int:
     for name, e in res.energies.items():
         print(f"  {name:16s} {e / 1e3:10.1f} kJ")
     ss = res.summary().get("steady_state") if res.references else None
-    if ss and "signals" in ss:
-        vals = ", ".join(f"{k} {v:.6g}" for k, v in list(ss["signals"].items())[:5])
-        print(f"  steady state (integrated on to t = {ss['t_s']:g} s, "
-              f"{'settled' if ss['settled'] else 'NOT settled'}): {vals}")
+    if ss:
+        print(f"  {_steady_line(ss)}")
     print(f"wrote {out}/timeseries.csv, summary.json and figures")
+    for w in res.warnings:
+        print(f"jetocp: warning: {w['message']}", file=sys.stderr)
     return 0
 
 
 def _value(v: float | None, unit: str) -> str:
     """'  2.20 %', or '   n/a' where a metric has no value (no step, never settles)."""
     return f"{v:6.2f} {unit}" if v is not None and math.isfinite(v) else f"{'n/a':>6s}"
+
+
+def _steady_line(ss: dict[str, Any]) -> str:
+    """The steady state in one line, saying when it did not settle or ran out of time."""
+    if ss["status"] == "off":
+        return f"steady state: off ({ss['reason']})"
+    if ss["status"] == "failed":
+        return f"steady state: failed: {ss['error']}"
+    vals = ", ".join(f"{k} {v:.6g}" for k, v in list(ss["signals"].items())[:5])
+    if ss["status"] == "out of time":
+        return (f"steady state: OUT OF TIME after {ss['wall_time_s']:.1f} s (budget "
+                f"[simulation] steady_state_budget_s = {ss['budget_s']:g} s) at t = "
+                f"{ss['t_s']:.4g} of {ss['t_target_s']:g} s, "
+                f"{'settled' if ss['settled'] else 'not settled'} there: {vals}")
+    return (f"steady state (integrated on to t = {ss['t_s']:g} s, "
+            f"{'settled' if ss['settled'] else 'NOT settled'}): {vals}")
