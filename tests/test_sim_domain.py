@@ -16,7 +16,7 @@ import pytest
 
 from jetocp import domain
 from jetocp.errors import InputError
-from jetocp.simulate import check_batch_memory, simulate, simulate_batch
+from jetocp.simulate import check_batch_memory, run_memory, simulate, simulate_batch
 
 SC = Path(__file__).resolve().parent.parent / "scenarios"
 WORKING = SC / "model2_pid_altitude_1d_working.toml"
@@ -203,20 +203,20 @@ def test_run_with_a_stiff_gain_and_a_1_s_horizon_finishes_within_5_s_of_cpu(tmp_
 
 
 # --- memory ----------------------------------------------------------------------------------
-def test_the_run_memory_estimate_bounds_what_a_long_run_really_holds(tmp_path):
-    code = (
-        "import resource, sys\n"
-        "from jetocp.simulate import simulate, run_memory\n"
-        "r0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss\n"
-        f"r = simulate({str(SC / 'combined_tracking.toml')!r}, ['simulation.t_end=100',"
-        " 'simulation.dt=0.001', 'simulation.steady_state=false'])\n"
-        "r.summary()\n"
-        "used = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - r0) * 1024\n"
-        "print(used, run_memory(r._origin[0], r.t.size))\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                       timeout=300, cwd=tmp_path)
-    used, est = (float(v) for v in p.stdout.split())
-    assert 0.5 * est < used <= est, (used, est)       # 100 001 samples: ~150 MB
+def test_the_run_memory_estimate_bounds_what_a_long_run_really_holds():
+    # the arrays a run holds at its peak (numpy reports its allocations to tracemalloc),
+    # 100 001 samples of the combined run: 26 states, 102 signals
+    import tracemalloc
+    ov = ["simulation.t_end=100", "simulation.dt=0.001", "simulation.steady_state=false"]
+    tracemalloc.start()
+    try:
+        r = simulate(SC / "combined_tracking.toml", ov)
+        r.summary()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    est = run_memory(r._origin[0], r.t.size)
+    assert 0.5 * est < peak <= est, (peak, est)       # 131 MB of 181 MB
 
 
 def test_a_batch_too_large_for_memory_is_refused_before_anything_is_drawn():
