@@ -781,17 +781,22 @@ class _IterationProgress(ca.Callback):
         return [0]
 
 
-#: Peak bytes per evaluation point of the dynamics (a collocation point or an RK4 stage) of a
-#: built and solved NLP — the expanded graph, its derivatives and IPOPT's KKT factor — by model
-#: dimension. Measured (VmHWM of the process, tests' scenarios, degree 1-9, N 30-5000):
-#: 1D 100-125 KB, 2D 240 KB, 3D 400-700 KB (growing with N).
-_OCP_BYTES_PER_POINT = {1: 130e3, 2: 300e3, 3: 800e3}
+#: Peak memory of a built and solved NLP — the expanded graph, its derivatives and IPOPT's KKT
+#: factor — as a·p + b·p² bytes in p = N·(degree + 1) collocation points and nodes (multiple
+#: shooting: N·(4·substeps + 1) RK4 stages and nodes), by model dimension: (a, b). The factor
+#: grows faster than p in 2D and 3D. Measured (VmHWM of the process; degree 3 unless said):
+#: 1D 75-112 KB per point (N 400-5000, degree 9, shooting; 1.5 GiB at N = 5000); 2D 71, 274,
+#: 817 MB at N = 100, 300, 600; 3D 41 (degree 1), 124 (N = 30, degree 9), 120, 625, 3135 MB
+#: at N = 100, 300, 600. Every measurement lies below the estimate, within a factor 2 of it.
+_OCP_MEMORY = {1: (125e3, 0.0), 2: (200e3, 100.0), 3: (320e3, 480.0)}
 
 
 def ocp_memory(spec: OCPSpec, tr: Transcription) -> float:
     """Estimated peak bytes of one :class:`TrajectoryProblem` (build and solve)."""
-    points = tr.degree if tr.method == "collocation" else 4 * tr.substeps
-    return _OCP_BYTES_PER_POINT[_model_dim(spec.model)] * tr.N * points
+    per_interval = tr.degree + 1 if tr.method == "collocation" else 4 * tr.substeps + 1
+    p = tr.N * per_interval
+    a, b = _OCP_MEMORY[_model_dim(spec.model)]
+    return a * p + b * p * p
 
 
 def check_ocp_memory(spec: OCPSpec, tr: Transcription, codesign: CodesignSpec | None = None,
@@ -1512,8 +1517,8 @@ def optimise_trajectory(params: Parameters, spec: OCPSpec | None = None,
     return res
 
 
-#: Building an NLP estimated to need more memory than this takes seconds or more (1D: N ≈ 250
-#: at degree 3, 3D: N ≈ 40): say so before the silent build.
+#: Building an NLP estimated to need more memory than this takes seconds or more (1D: N ≈ 200
+#: at degree 3, 3D: N ≈ 50): say so before the silent build.
 _ANNOUNCE_BUILD_BYTES = 100e6
 
 
