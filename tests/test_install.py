@@ -125,7 +125,7 @@ def test_run_by_bundled_name_gives_the_repository_numbers(install, empty):
     from jetocp.simulate import simulate
     install.jetocp(empty, "run", "model1_open_loop_1d", "--out", "r1")
     assert sorted(p.name for p in (empty / "r1").iterdir() if p.suffix != ".png") == \
-        ["summary.json", "timeseries.csv"]
+        ["manifest.json", "summary.json", "timeseries.csv"]
     assert list((empty / "r1").glob("*.png"))
     got = json.loads((empty / "r1" / "summary.json").read_text())["metrics"]["z_m"]
     ref = simulate(ROOT / "scenarios" / "model1_open_loop_1d.toml").metrics()["z_m"]
