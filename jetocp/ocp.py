@@ -750,14 +750,30 @@ def _unit_suffix(u: str) -> str:
 class _IterationProgress(ca.Callback):
     """IPOPT's iteration callback: advances ``bar`` (a :class:`jetocp.output.Progress`, set for
     the duration of one solve, or None) once per iteration, so a long solve shows it is
-    working. It only observes: the iterates are not changed and IPOPT is never stopped."""
+    working. It observes only — except for Ctrl-C / SIGTERM: a signal that arrives while IPOPT
+    has control is raised in here (the only Python IPOPT runs), where CasADi would swallow it
+    and report 'User_Requested_Stop'; so the callback keeps it, asks IPOPT to stop, and
+    :meth:`reraise` raises it once the solve has returned (instead of a retry)."""
 
     def __init__(self, nlp: Mapping[str, Any]):
         ca.Callback.__init__(self)
         self._n = {"x": nlp["x"].shape[0], "lam_x": nlp["x"].shape[0], "g": nlp["g"].shape[0],
                    "lam_g": nlp["g"].shape[0], "lam_p": nlp["p"].shape[0], "f": 1}
         self.bar: Any = None
+        self.interrupted: KeyboardInterrupt | None = None
         self.construct("ipopt_iterations", {})
+
+    def reraise(self, stats: Mapping[str, Any]) -> None:
+        """After a solve: raise the signal that stopped it (IPOPT stops early only on a request
+        of this callback, so 'User_Requested_Stop' means a signal, kept here or swallowed by
+        CasADi before it reached the callback's code)."""
+        from . import interrupts
+        exc, self.interrupted = self.interrupted, None
+        interrupts.check()                 # a recorded signal (SIGINT or SIGTERM), wherever
+        if exc is not None:                # CasADi caught it
+            raise exc
+        if stats.get("return_status") == "User_Requested_Stop":
+            raise KeyboardInterrupt()
 
     def get_n_in(self) -> int:
         return ca.nlpsol_n_out()
@@ -776,9 +792,14 @@ class _IterationProgress(ca.Callback):
         return ca.Sparsity.dense(n) if n is not None else ca.Sparsity(0, 0)
 
     def eval(self, arg: Any) -> list[int]:
-        if self.bar is not None:
-            self.bar.update(1)
-        return [0]
+        from . import interrupts
+        try:
+            if self.bar is not None:
+                self.bar.update(1)
+        except KeyboardInterrupt as exc:      # includes interrupts.Terminated (SIGTERM)
+            self.interrupted = exc
+        stop = self.interrupted is not None or interrupts.pending() is not None
+        return [1 if stop else 0]
 
 
 #: Peak memory of a built and solved NLP — the expanded graph, its derivatives and IPOPT's KKT
@@ -1274,6 +1295,7 @@ class TrajectoryProblem:
         with self._progress(progress):
             sol = S(**args)
             st = S.stats()
+            self._iterations.reraise(st)     # stopped by Ctrl-C / SIGTERM: no retry
             if not st.get("success", False):
                 # one retry from the initial guess with IPOPT's default start
                 if guess is None:
@@ -1283,6 +1305,7 @@ class TrajectoryProblem:
                 S = self._make_solver("fallback")
                 sol = S(**args)
                 st = S.stats()
+                self._iterations.reraise(st)
                 start += "; retried with IPOPT's default start"
         wall = time.perf_counter() - t0
         res = self._result(sol, st, wall, params, spec, cd)
