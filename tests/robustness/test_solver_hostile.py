@@ -299,3 +299,35 @@ def test_ipopt_progress_only_observes():
     shown = prob.solve(verify=False, progress=True)
     assert shown.energy_J == quiet.energy_J and shown.iterations == quiet.iterations
     assert math.isfinite(shown.energy_J)
+
+
+def test_ctrl_c_stops_ipopt_instead_of_a_retry(tmp_path):
+    """A real SIGINT to a real process in the middle of an IPOPT solve (MX: a few seconds of
+    iterations for a quick build): CasADi swallows the
+    KeyboardInterrupt raised in the iteration callback ('User_Requested_Stop') and the solve
+    used to be retried from scratch to the end; now it stops and the interrupt is re-raised."""
+    import signal
+    import subprocess
+    import sys
+    script = (
+        "import sys\n"
+        "from jetocp import interrupts\n"
+        "from jetocp.ocp import OCPSpec, TrajectoryProblem, Transcription\n"
+        "from jetocp.params import preset\n"
+        "interrupts.install()\n"
+        "prob = TrajectoryProblem(preset('thesis'), OCPSpec(), Transcription(N=600, expand='mx'))\n"
+        "print('solving', flush=True)\n"
+        "try:\n"
+        "    r = prob.solve(verify=False, progress=True)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('interrupted', flush=True)\n"
+        "    sys.exit(130)\n"
+        "print('finished', r.status, flush=True)\n")
+    p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    assert p.stdout.readline().strip() == "solving"
+    while "IPOPT iterations" not in p.stderr.read(200):     # IPOPT is iterating
+        pass
+    p.send_signal(signal.SIGINT)
+    out, _ = p.communicate(timeout=120)
+    assert p.returncode == 130 and out.strip() == "interrupted", (p.returncode, out)
