@@ -171,7 +171,8 @@ def test_sweep_and_size_by_bundled_name_give_the_repository_numbers(install, emp
     from jetocp.sizing import sweep
     install.jetocp(empty, "sweep", "sizing_thesis", "--out", "s", "--no-figures")
     summ = json.loads((empty / "s" / "summary.json").read_text())
-    assert sorted(p.name for p in (empty / "s").iterdir()) == ["grid.csv", "summary.json"]
+    assert sorted(p.name for p in (empty / "s").iterdir()) == ["grid.csv", "manifest.json",
+                                                               "summary.json"]
     cfg = load(str(ROOT / "scenarios" / "sizing_thesis.toml"))
     ref = sweep(cfg["scenario"].params, cfg["grid"], cfg["constraints"]).summary()
     assert summ["thesis_choice"]["pump_power_W"] == \

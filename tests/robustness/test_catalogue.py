@@ -6,4 +6,4 @@ def test_catalogue_size_and_unique_ids():
     found = robustness_cases()
     ids = [c.id for cases in found.values() for c in cases]
     assert len(ids) == len(set(ids)), sorted(i for i in ids if ids.count(i) > 1)
-    assert len(ids) >= 78, len(ids)  # issue 9 raises this to 150
+    assert len(ids) >= 150, len(ids)

@@ -71,9 +71,10 @@ CASES: list[SignalCase] = [
     SignalCase("Ctrl-C during the sizing NLP's check grid", BIG_SIZE + ["--out", "{d}/res"],
                signal.SIGINT, "stderr:jetocp sweep:"),
     SignalCase("Ctrl-C during IPOPT iterations", LONG_OPTIMISE + ["--out", "{d}/res"],
-               signal.SIGINT, "after:9"),
+               signal.SIGINT, "stderr:IPOPT iterations"),
+    # ready when it says it is building: a fixed wait raced Python's start-up on a loaded machine
     SignalCase("SIGTERM while CasADi builds a large NLP", BIG_NLP + ["--out", "{d}/res"],
-               signal.SIGTERM, "after:5", earlier=True),
+               signal.SIGTERM, "stderr:building the NLP", earlier=True),
     SignalCase("Ctrl-C during a 5000-sample batch", BIG_BATCH + ["--out", "{d}/res"],
                signal.SIGINT, "stderr:batch "),
     SignalCase("SIGTERM during a batch, earlier result kept", BIG_BATCH + ["--out", "{d}/res"],
