@@ -5,6 +5,7 @@ Each sub-command lives in ``jetocp/commands/<name>.py`` and defines ``add_parser
 (which sets ``func`` via ``set_defaults``), so commands are added without touching this file's
 logic: list them in ``COMMANDS``.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -16,7 +17,8 @@ import signal
 import sys
 import threading
 import time
-from typing import Any, Iterator, Sequence
+from collections.abc import Iterator, Sequence
+from typing import Any
 
 from . import interrupts, output
 from .errors import InputError, JetocpError, SolverError
@@ -25,13 +27,15 @@ COMMANDS = ["steady", "sweep", "size", "run", "validate", "batch", "optimise", "
 
 
 #: what --out accepts (the checks: jetocp.output.check_out_dir)
-OUT_RULES = ("--out DIR: results are written into a hidden temporary folder next to DIR and "
-             "moved into place when complete; DIR gets a manifest.json that marks it as a "
-             "jetocp result. DIR may be new, an empty folder, or an earlier jetocp result "
-             "(replaced whole, and said so). Refused with exit 2: a file; a non-empty folder "
-             "without jetocp's manifest, or with files the manifest does not list; the working "
-             "directory ('.'), the home directory, a filesystem root, or a folder containing "
-             "one of them; a folder containing the scenario (or another input file).")
+OUT_RULES = (
+    "--out DIR: results are written into a hidden temporary folder next to DIR and "
+    "moved into place when complete; DIR gets a manifest.json that marks it as a "
+    "jetocp result. DIR may be new, an empty folder, or an earlier jetocp result "
+    "(replaced whole, and said so). Refused with exit 2: a file; a non-empty folder "
+    "without jetocp's manifest, or with files the manifest does not list; the working "
+    "directory ('.'), the home directory, a filesystem root, or a folder containing "
+    "one of them; a folder containing the scenario (or another input file)."
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,12 +44,17 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="jetocp", description="Model, simulate, control and optimise an "
-                     "AUV-fed water jetpack. Exit codes: 0 ok, 1 validate found an unexplained "
-                     "difference, 2 bad input, 3 solver failure, 130/143 interrupted by "
-                     "SIGINT/SIGTERM (docs/cli.md); an interrupted or terminated command leaves no "
-                     "partial results.", epilog=OUT_RULES)
+    parser = _Parser(
+        prog="jetocp",
+        description="Model, simulate, control and optimise an "
+        "AUV-fed water jetpack. Exit codes: 0 ok, 1 validate found an unexplained "
+        "difference, 2 bad input, 3 solver failure, 130/143 interrupted by "
+        "SIGINT/SIGTERM (docs/cli.md); an interrupted or terminated command leaves no "
+        "partial results.",
+        epilog=OUT_RULES,
+    )
     from . import __version__
+
     parser.add_argument("--version", action="version", version=f"jetocp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
@@ -60,18 +69,30 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def add_set_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a parameter, e.g. --set jetpack.m_dry=90 (angles: "
-                        "jetpack.psi_deg=20); repeatable")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a parameter, e.g. --set jetpack.m_dry=90 (angles: jetpack.psi_deg=20); repeatable",
+    )
 
 
-def add_scenario_args(p: argparse.ArgumentParser, kinds: str,
-                      figures: str = "skip the PNG figures", example: str = "") -> None:
+def add_scenario_args(
+    p: argparse.ArgumentParser, kinds: str, figures: str = "skip the PNG figures", example: str = ""
+) -> None:
     """The arguments every scenario command shares: SCENARIO, --out, --no-figures, --set."""
-    p.add_argument("scenario", help=f"scenario TOML file (kind = {kinds}) or the name of a "
-                                    f"bundled one (see `jetocp list`){example}")
-    p.add_argument("--out", default=None, help="output directory (default results/<scenario>): "
-                   "new, empty, or an earlier jetocp result (see jetocp --help)")
+    p.add_argument(
+        "scenario",
+        help=f"scenario TOML file (kind = {kinds}) or the name of a bundled one (see `jetocp list`){example}",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        help="output directory (default results/<scenario>): "
+        "new, empty, or an earlier jetocp result (see jetocp --help)",
+    )
     p.add_argument("--no-figures", action="store_true", help=figures)
     add_set_option(p)
 
@@ -83,6 +104,7 @@ def _resolve_scenario_argument(args: argparse.Namespace) -> None:
     from pathlib import Path
 
     from .scenario import find_scenario
+
     found = find_scenario(args.scenario)
     if found != Path(args.scenario):
         args.scenario = str(found)
@@ -109,6 +131,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         output.record_command(sys.argv[1:] if argv is None else argv)
         if getattr(args, "scenario", None) == "-":  # standard input: messages name it <stdin>
             from .scenario import STDIN
+
             args.scenario = STDIN
         try:
             with _CasadiInterruptFilter.installed():
@@ -131,8 +154,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except KeyboardInterrupt as exc:  # SIGINT, and SIGTERM (interrupts.Terminated)
-        code = interrupts.EXIT_CODES[signal.SIGTERM if isinstance(exc, interrupts.Terminated)
-                                     else signal.SIGINT]
+        code = interrupts.EXIT_CODES[
+            signal.SIGTERM if isinstance(exc, interrupts.Terminated) else signal.SIGINT
+        ]
         _announce(code)
         return code
 
@@ -224,14 +248,12 @@ def _watch(fd: int) -> None:
             break
     code = interrupts.EXIT_CODES[data[0]]
     time.sleep(WATCHDOG_GRACE_S)
-    with output.CRITICAL:          # never halfway through moving a result into place
+    with output.CRITICAL:  # never halfway through moving a result into place
         output.remove_temporaries()
         _announce(code)
         for stream in (sys.stdout, sys.stderr):
-            try:
+            with contextlib.suppress(OSError, ValueError):
                 stream.flush()
-            except (OSError, ValueError):
-                pass
         os._exit(code)
 
 

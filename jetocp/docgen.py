@@ -3,6 +3,7 @@ argument parsers), so neither can drift from the code.
 
 Run ``python -m jetocp.docgen`` to rewrite both; a test fails if a committed file differs.
 """
+
 from __future__ import annotations
 
 import math
@@ -44,8 +45,10 @@ path: what it prints is a scenario of the same kind that runs to the same result
 """
 
 SECTION_TITLES = {
-    "env": "Environment (`env`)", "jetpack": "Jetpack (`jetpack`)",
-    "hydraulics": "Hydraulics (`hydraulics`)", "auv": "AUV (`auv`)",
+    "env": "Environment (`env`)",
+    "jetpack": "Jetpack (`jetpack`)",
+    "hydraulics": "Hydraulics (`hydraulics`)",
+    "auv": "AUV (`auv`)",
     "model": "Modelling conventions (`model`)",
 }
 
@@ -72,34 +75,60 @@ def render() -> str:
             if not spec["key"].startswith(s + "."):
                 continue
             unit = spec["unit"]
-            lines.append("| `{}` | {} | {} | {} | {} | {} | {} |".format(
-                spec["key"], unit, _fmt(spec["default"], unit), _fmt(th.get(spec["key"]), unit),
-                spec["allowed"], spec["doc"].replace("|", "/"), spec["ref"] or "-"))
+            lines.append(
+                "| `{}` | {} | {} | {} | {} | {} | {} |".format(
+                    spec["key"],
+                    unit,
+                    _fmt(spec["default"], unit),
+                    _fmt(th.get(spec["key"]), unit),
+                    spec["allowed"],
+                    spec["doc"].replace("|", "/"),
+                    spec["ref"] or "-",
+                )
+            )
     return "\n".join(lines) + "\n"
 
 
 #: Every exit code of the command line: (code, meaning, which commands and what is left written).
 EXIT_CODES = [
-    (0, "success",
-     "every command; `sweep` also when no grid point meets the constraints (it writes "
-     "everything and says so); `validate` when every value is within its tolerance or its "
-     "difference is explained"),
-    (1, "a validation check failed",
-     "`validate` only: a value outside its tolerance with no explanation (status `FAIL`); the "
-     "table is printed and `--csv` written all the same"),
-    (2, "bad input",
-     "every command: one line naming the key or file, the value and what is allowed; also a "
-     "usage error (unknown option, missing argument, bare `jetocp`). Nothing is written"),
-    (3, "solver or integrator failure",
-     "`run`, `batch` (the integrator), `steady` (Newton), `size`, `optimise` (IPOPT, or a "
-     "re-simulation that misses the target): nothing is written — except `size` when no design "
-     "is feasible: it writes `result.json` with status `infeasible`, the least-violating "
-     "design (`D1_m`, `D2_m`, `pump_power_W`, `margins`), the constraints that conflict and "
-     "what would admit a design (`infeasibility`)"),
-    (EXIT_ON_SIGNAL[signal.SIGINT], "interrupted (SIGINT, Ctrl-C)",
-     "every command, within 2 s; one line, nothing partial left"),
-    (EXIT_ON_SIGNAL[signal.SIGTERM], "terminated (SIGTERM: `kill`, `timeout`, batch schedulers)",
-     "every command, within 2 s; one line, nothing partial left"),
+    (
+        0,
+        "success",
+        "every command; `sweep` also when no grid point meets the constraints (it writes "
+        "everything and says so); `validate` when every value is within its tolerance or its "
+        "difference is explained",
+    ),
+    (
+        1,
+        "a validation check failed",
+        "`validate` only: a value outside its tolerance with no explanation (status `FAIL`); the "
+        "table is printed and `--csv` written all the same",
+    ),
+    (
+        2,
+        "bad input",
+        "every command: one line naming the key or file, the value and what is allowed; also a "
+        "usage error (unknown option, missing argument, bare `jetocp`). Nothing is written",
+    ),
+    (
+        3,
+        "solver or integrator failure",
+        "`run`, `batch` (the integrator), `steady` (Newton), `size`, `optimise` (IPOPT, or a "
+        "re-simulation that misses the target): nothing is written — except `size` when no design "
+        "is feasible: it writes `result.json` with status `infeasible`, the least-violating "
+        "design (`D1_m`, `D2_m`, `pump_power_W`, `margins`), the constraints that conflict and "
+        "what would admit a design (`infeasibility`)",
+    ),
+    (
+        EXIT_ON_SIGNAL[signal.SIGINT],
+        "interrupted (SIGINT, Ctrl-C)",
+        "every command, within 2 s; one line, nothing partial left",
+    ),
+    (
+        EXIT_ON_SIGNAL[signal.SIGTERM],
+        "terminated (SIGTERM: `kill`, `timeout`, batch schedulers)",
+        "every command, within 2 s; one line, nothing partial left",
+    ),
 ]
 
 
@@ -113,19 +142,25 @@ def render_cli() -> str:
     import os
 
     from .cli import build_parser
+
     old = os.environ.get("COLUMNS")
     os.environ["COLUMNS"] = "100"  # argparse wraps to the terminal: fix it for a stable file
     try:
         parser = build_parser()
         sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
-        parts = ["# Command-line reference\n",
-                 "*Generated by `python -m jetocp.docgen` from the argument parsers; do not edit.*\n",
-                 "A scenario argument may be `-`: the scenario is then read from standard input "
-                 "(`jetocp run - < s.toml`, `... | jetocp show -`); messages call it `<stdin>` "
-                 "and the scenarios it names are looked up from the working directory. A pipe "
-                 "(`jetocp run <(...)`) is read like a file.\n",
-                 *render_exit_codes(), "",
-                 "```text", parser.format_help().rstrip(), "```"]
+        parts = [
+            "# Command-line reference\n",
+            "*Generated by `python -m jetocp.docgen` from the argument parsers; do not edit.*\n",
+            "A scenario argument may be `-`: the scenario is then read from standard input "
+            "(`jetocp run - < s.toml`, `... | jetocp show -`); messages call it `<stdin>` "
+            "and the scenarios it names are looked up from the working directory. A pipe "
+            "(`jetocp run <(...)`) is read like a file.\n",
+            *render_exit_codes(),
+            "",
+            "```text",
+            parser.format_help().rstrip(),
+            "```",
+        ]
         for name, p in sub.choices.items():
             parts += [f"\n## `jetocp {name}`\n", "```text", p.format_help().rstrip(), "```"]
         return "\n".join(parts) + "\n"

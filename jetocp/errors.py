@@ -1,5 +1,6 @@
 """Error types. Every user mistake raises :class:`InputError` (CLI exit 2);
 every solver/integrator failure raises :class:`SolverError` (CLI exit 3)."""
+
 from __future__ import annotations
 
 from . import interrupts

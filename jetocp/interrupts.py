@@ -6,6 +6,7 @@ may retry. So the signal handlers below *record* the signal before raising, and 
 :func:`check` after a CasADi call (and in its loops): a recorded signal is re-raised there,
 whatever CasADi did with the first one.
 """
+
 from __future__ import annotations
 
 import signal

@@ -8,6 +8,7 @@ select which expressions are built; Functions are cached per set of conventions.
 
 Axes: x surge, y sway, z heave (up positive, water surface at z = 0).
 """
+
 from __future__ import annotations
 
 import functools
@@ -46,13 +47,13 @@ class _PV:
 
 
 def _speed(*components: Any) -> Any:
-    vv = sum(c ** 2 for c in components)
-    return vv / ca.sqrt(vv + SPEED_EPS ** 2)
+    vv = sum(c**2 for c in components)
+    return vv / ca.sqrt(vv + SPEED_EPS**2)
 
 
 def _quad_drag(k: Any, v: Any, signed: bool) -> Any:
     """k v|v| (opposes motion) or the dissertation's k v²."""
-    return k * v * ca.fabs(v) if signed else k * v ** 2
+    return k * v * ca.fabs(v) if signed else k * v**2
 
 
 # --- primitive equations (each exists once) -------------------------------------------------
@@ -62,7 +63,7 @@ def _areas(P: _PV, conv: Conventions) -> tuple[Any, Any, Any]:
     if conv.areas == "table_6_1":
         A1, A2 = 0.0079, 0.002
     else:
-        A1, A2 = math.pi * j.D1 ** 2 / 4, math.pi * j.D2 ** 2 / 4
+        A1, A2 = math.pi * j.D1**2 / 4, math.pi * j.D2**2 / 4
     A_jet = j.n_nozzles * A2
     A_T = A2 if conv.exit_area == "thesis" else A_jet
     return A1, A_T, A_jet
@@ -84,7 +85,7 @@ def _drag_CdA(z: Any, P: _PV, conv: Conventions) -> Any:
     return j.C_Dh * j.A_h + j.C_Dhose * zh * j.D1
 
 
-RE_LAMINAR = 2300.0   # below it the turbulent correlations of App. A do not apply (App. A1)
+RE_LAMINAR = 2300.0  # below it the turbulent correlations of App. A do not apply (App. A1)
 
 
 def _friction(Re: Any, P: _PV, which: str) -> Any:
@@ -104,14 +105,14 @@ def _friction(Re: Any, P: _PV, which: str) -> Any:
 
 def _darcy(which: str, Re: Any, rr: Any) -> Any:
     if which == "laminar":
-        return 64 / Re                                                     # Eq A1
+        return 64 / Re  # Eq A1
     if which == "blasius":
-        return 0.316 / Re ** 0.25                                          # Eq A3
+        return 0.316 / Re**0.25  # Eq A3
     if which == "swamee_jain":
-        return 0.25 / ca.log10(rr / 3.7 + 5.74 / Re ** 0.9) ** 2           # Eq A4
-    haaland_x = -1.8 * ca.log10((rr / 3.7) ** 1.11 + 6.9 / Re)             # Eq A5, x = 1/sqrt(f)
+        return 0.25 / ca.log10(rr / 3.7 + 5.74 / Re**0.9) ** 2  # Eq A4
+    haaland_x = -1.8 * ca.log10((rr / 3.7) ** 1.11 + 6.9 / Re)  # Eq A5, x = 1/sqrt(f)
     if which == "haaland":
-        return 1 / haaland_x ** 2
+        return 1 / haaland_x**2
     if which == "colebrook":
         # x = 1/sqrt(f) solves x + 2 log10(rr/3.7 + 2.51 x/Re) = 0 (Eq A2). Newton from Haaland
         # (<2 % off) converges quadratically; 6 steps reach machine precision over Re 4e3..1e8,
@@ -122,12 +123,13 @@ def _darcy(which: str, Re: Any, rr: Any) -> Any:
             r = x + 2 * ca.log10(a + b * x)
             dr = 1 + 2 * b / ((a + b * x) * math.log(10))
             x = x - r / dr
-        return 1 / x ** 2
+        return 1 / x**2
     raise ValueError(which)
 
 
-def _jet_force(mdot: Any, v: list[Any], e: list[Any], P: _PV, conv: Conventions,
-               one_d: bool = False) -> tuple[list[Any], Any, Any]:
+def _jet_force(
+    mdot: Any, v: list[Any], e: list[Any], P: _PV, conv: Conventions, one_d: bool = False
+) -> tuple[list[Any], Any, Any]:
     """Jet force vector on the pack [N], its magnitude along the thrust axis e, and vj [m/s].
 
     'speed': F_T = ṁ (vj − |v|) along e (Eq 3.10, 3.71, 3.121; in 1D vj − v_z, signed);
@@ -198,8 +200,18 @@ INPUT_NAMES: dict[str, list[str]] = {
     "auv_3d": ["mdot_p", "delta_r", "delta_d"],
 }
 UNITS: dict[str, str] = {
-    "x": "m", "y": "m", "z": "m", "v_x": "m/s", "v_y": "m/s", "v_z": "m/s", "mdot": "kg/s",
-    "alpha": "rad", "psi": "rad", "mdot_p": "kg/s", "delta_r": "rad", "delta_d": "rad",
+    "x": "m",
+    "y": "m",
+    "z": "m",
+    "v_x": "m/s",
+    "v_y": "m/s",
+    "v_z": "m/s",
+    "mdot": "kg/s",
+    "alpha": "rad",
+    "psi": "rad",
+    "mdot_p": "kg/s",
+    "delta_r": "rad",
+    "delta_d": "rad",
 }
 
 
@@ -237,17 +249,24 @@ def _jetpack(dim: int, P: _PV, conv: Conventions, surface: bool = True) -> ca.Fu
             vxy = _speed(vx, vy)
             # Drag acts on the horizontal velocity (Eq 6.11-6.14); the printed v² form splits it
             # along the yaw direction, the signed form opposes the velocity vector.
-            Fd = [k * vxy * vx, k * vxy * vy] if signed else \
-                 [k * vxy ** 2 * ca.cos(psi), k * vxy ** 2 * ca.sin(psi)]
+            Fd = (
+                [k * vxy * vx, k * vxy * vy]
+                if signed
+                else [k * vxy**2 * ca.cos(psi), k * vxy**2 * ca.sin(psi)]
+            )
         ah = [(Fi - Di) / m for Fi, Di in zip(F[:-1], Fd)]
         dz, dvz = _surface(z, vz, (F[-1] - m * g) / m) if surface else (vz, (F[-1] - m * g) / m)
         # On the surface the horizontal motion is not held: the pilot can skim along the water.
         xdot = ca.vertcat(*vel[:-1], dz, *ah, dvz)
         acc = ca.vertcat(*ah, dvz)
     name = f"jetpack_{dim}d" + ("" if surface else "_free")
-    return ca.Function(name, [x, u, P.p],
-                       [xdot, FT, m, ca.vertcat(*Fd), vj, ca.vertcat(*F), acc],
-                       ["x", "u", "p"], ["xdot", "F_T", "m", "F_D", "vj", "F_jet", "acc"])
+    return ca.Function(
+        name,
+        [x, u, P.p],
+        [xdot, FT, m, ca.vertcat(*Fd), vj, ca.vertcat(*F), acc],
+        ["x", "u", "p"],
+        ["xdot", "F_T", "m", "F_D", "vj", "F_jet", "acc"],
+    )
 
 
 def _auv(dim: int, P: _PV, conv: Conventions) -> ca.Function:
@@ -265,9 +284,9 @@ def _auv(dim: int, P: _PV, conv: Conventions) -> ca.Function:
     vx = vel[0]
     vy = vel[1] if dim >= 2 else ca.SX(0)
     vz = vel[2] if dim == 3 else ca.SX(0)
-    e = [ca.cos(dd) * ca.cos(dr), ca.cos(dd) * ca.sin(dr), ca.sin(dd)]       # Eq 4.45-4.47
+    e = [ca.cos(dd) * ca.cos(dr), ca.cos(dd) * ca.sin(dr), ca.sin(dd)]  # Eq 4.45-4.47
     if conv.propeller == "eq4_10":
-        v_in = vx                                                       # Eq 4.10 as printed
+        v_in = vx  # Eq 4.10 as printed
         F = mdot_p * (mdot_p / (rho * a.A_p) - v_in)
     else:
         # Actuator disc: mdot_p = rho A_p (v + v_j)/2 through the disc, v_j - v = 2(v_p - v)
@@ -275,19 +294,21 @@ def _auv(dim: int, P: _PV, conv: Conventions) -> ca.Function:
         v_in = vx * e[0] + vy * e[1] + vz * e[2]
         F = 2 * mdot_p * (mdot_p / (rho * a.A_p) - v_in)
     buoy = rho * g * a.V_B
-    Fx = F * e[0] - _quad_drag(0.5 * rho * a.C_DA * a.A_A, vx, signed)             # Eq 6.17
-    Fy = F * e[1] - _quad_drag(0.5 * rho * a.C_DAL * a.A_AL, vy, signed)           # Eq 6.18
+    Fx = F * e[0] - _quad_drag(0.5 * rho * a.C_DA * a.A_A, vx, signed)  # Eq 6.17
+    Fy = F * e[1] - _quad_drag(0.5 * rho * a.C_DAL * a.A_AL, vy, signed)  # Eq 6.18
     Fz = F * e[2] + buoy - a.m * g - _quad_drag(0.5 * rho * a.C_DAz * a.A_AL, vz, signed)  # 6.19
     forces = [Fx, Fy, Fz][:n]
     acc = [Fi / a.m for Fi in forces]
     v_ax = vx * e[0] + vy * e[1] + vz * e[2]
-    power = F * v_ax                                                               # Eq 4.15
+    power = F * v_ax  # Eq 4.15
     xdot = ca.vertcat(*vel, *acc)
-    return ca.Function(name, [x, u, P.p],
-                       [xdot, F, ca.vertcat(*[F * ei for ei in e]), buoy, a.m * g, power,
-                        power / a.eta, ca.vertcat(*acc)],
-                       ["x", "u", "p"],
-                       ["xdot", "F_prop", "F_prop_xyz", "F_B", "W", "P_prop", "P_motor", "acc"])
+    return ca.Function(
+        name,
+        [x, u, P.p],
+        [xdot, F, ca.vertcat(*[F * ei for ei in e]), buoy, a.m * g, power, power / a.eta, ca.vertcat(*acc)],
+        ["x", "u", "p"],
+        ["xdot", "F_prop", "F_prop_xyz", "F_B", "W", "P_prop", "P_motor", "acc"],
+    )
 
 
 def _hydraulics(P: _PV, conv: Conventions) -> ca.Function:
@@ -296,34 +317,53 @@ def _hydraulics(P: _PV, conv: Conventions) -> ca.Function:
     rho, g = P.env.rho, P.env.g
     h = P.hydraulics
     A1, _, A_jet = _areas(P, conv)
-    vj = mdot / (rho * A_jet)                  # jet velocity through all nozzles (App. B)
-    vh = mdot / (rho * A1)                     # Eq 3.19
+    vj = mdot / (rho * A_jet)  # jet velocity through all nozzles (App. B)
+    vh = mdot / (rho * A1)  # Eq 3.19
     Re = vh * P.jetpack.D1 / P.env.nu
     f = _friction(Re, P, conv.friction)
-    h_loss = f * h.L / P.jetpack.D1 * vh ** 2 / (2 * g)        # Darcy-Weisbach, Eq 2.48
+    h_loss = f * h.L / P.jetpack.D1 * vh**2 / (2 * g)  # Darcy-Weisbach, Eq 2.48
     if conv.friction != "fixed":
         # laminar: f vh² = 64 ν vh / D1 (Hagen-Poiseuille), exactly 0 with the pump stopped
-        h_lam = 32 * P.env.nu * h.L * vh / (g * P.jetpack.D1 ** 2)
+        h_lam = 32 * P.env.nu * h.L * vh / (g * P.jetpack.D1**2)
         h_loss = ca.if_else(Re < RE_LAMINAR, h_lam, h_loss)
-    h_jet = (1 + h.K_minor) * vj ** 2 / (2 * g)                # Eq 3.25-3.26
-    h_pump = h_jet + ca.fmax(z, 0) + h_loss                    # Eq 3.26
+    h_jet = (1 + h.K_minor) * vj**2 / (2 * g)  # Eq 3.25-3.26
+    h_pump = h_jet + ca.fmax(z, 0) + h_loss  # Eq 3.26
     if conv.intake_velocity_head:
-        h_pump = h_pump - v_i ** 2 / (2 * g)                   # Eq 3.21, moving intake
-    p_gauge = rho * g * h_pump                                 # Eq 3.29
-    Q = mdot / rho                                             # Eq 3.34
-    P_hyd = mdot * g * h_pump                                  # Eq 3.36
-    outs = dict(vj=vj, vh=vh, Re=Re, f=f, h_loss=h_loss, h_pump=h_pump, p_gauge=p_gauge,
-                p_abs=p_gauge + P.env.p_atm, Q=Q, P_hyd=P_hyd, P_motor=P_hyd / h.eta)
-    return ca.Function("hydraulics", [mdot, z, v_i, P.p], list(outs.values()),
-                       ["mdot", "z", "v_i", "p"], list(outs))
+        h_pump = h_pump - v_i**2 / (2 * g)  # Eq 3.21, moving intake
+    p_gauge = rho * g * h_pump  # Eq 3.29
+    Q = mdot / rho  # Eq 3.34
+    P_hyd = mdot * g * h_pump  # Eq 3.36
+    outs = dict(
+        vj=vj,
+        vh=vh,
+        Re=Re,
+        f=f,
+        h_loss=h_loss,
+        h_pump=h_pump,
+        p_gauge=p_gauge,
+        p_abs=p_gauge + P.env.p_atm,
+        Q=Q,
+        P_hyd=P_hyd,
+        P_motor=P_hyd / h.eta,
+    )
+    return ca.Function(
+        "hydraulics", [mdot, z, v_i, P.p], list(outs.values()), ["mdot", "z", "v_i", "p"], list(outs)
+    )
 
 
 #: The hydraulics Function's outputs under the unit-suffixed names every result uses (steady
 #: points, sweep columns, simulation signals), so the names exist once.
 HYDRAULIC_SIGNALS: dict[str, str] = {
-    "vj": "jet_velocity_m_s", "vh": "hose_velocity_m_s", "Re": "reynolds", "f": "darcy_f",
-    "h_loss": "head_loss_m", "h_pump": "pump_head_m", "p_gauge": "pump_pressure_gauge_Pa",
-    "p_abs": "pump_pressure_abs_Pa", "Q": "flow_rate_m3_s", "P_hyd": "pump_power_W",
+    "vj": "jet_velocity_m_s",
+    "vh": "hose_velocity_m_s",
+    "Re": "reynolds",
+    "f": "darcy_f",
+    "h_loss": "head_loss_m",
+    "h_pump": "pump_head_m",
+    "p_gauge": "pump_pressure_gauge_Pa",
+    "p_abs": "pump_pressure_abs_Pa",
+    "Q": "flow_rate_m3_s",
+    "P_hyd": "pump_power_W",
     "P_motor": "motor_power_W",
 }
 
@@ -345,20 +385,28 @@ def _build(conv: Conventions) -> ModelSet:
         conventions=conv,
         areas=ca.Function("areas", [p], [A1, A_T, A_jet], ["p"], ["A1", "A_T", "A_jet"]),
         mass=ca.Function("mass", [z, p], [_mass(z, P, conv)], ["z", "p"], ["m"]),
-        drag=ca.Function("drag", [v, z, p],
-                         [_quad_drag(0.5 * P.env.rho_air * _drag_CdA(z, P, conv), v,
-                                     conv.drag_sign == "signed"), _drag_CdA(z, P, conv)],
-                         ["v", "z", "p"], ["F_D", "CdA"]),
-        thrust=ca.Function("thrust", [mdot, v, p], [FT_1d[1], FT_1d[2]], ["mdot", "v", "p"],
-                           ["F_T", "vj"]),
-        friction=ca.Function("friction", [Re, p], [_friction(Re, P, conv.friction)],
-                             ["Re", "p"], ["f"]),
+        drag=ca.Function(
+            "drag",
+            [v, z, p],
+            [
+                _quad_drag(0.5 * P.env.rho_air * _drag_CdA(z, P, conv), v, conv.drag_sign == "signed"),
+                _drag_CdA(z, P, conv),
+            ],
+            ["v", "z", "p"],
+            ["F_D", "CdA"],
+        ),
+        thrust=ca.Function("thrust", [mdot, v, p], [FT_1d[1], FT_1d[2]], ["mdot", "v", "p"], ["F_T", "vj"]),
+        friction=ca.Function("friction", [Re, p], [_friction(Re, P, conv.friction)], ["Re", "p"], ["f"]),
         hydraulics=_hydraulics(P, conv),
-        jetpack_1d=_jetpack(1, P, conv), jetpack_2d=_jetpack(2, P, conv),
+        jetpack_1d=_jetpack(1, P, conv),
+        jetpack_2d=_jetpack(2, P, conv),
         jetpack_3d=_jetpack(3, P, conv),
-        jetpack_1d_free=_jetpack(1, P, conv, False), jetpack_2d_free=_jetpack(2, P, conv, False),
+        jetpack_1d_free=_jetpack(1, P, conv, False),
+        jetpack_2d_free=_jetpack(2, P, conv, False),
         jetpack_3d_free=_jetpack(3, P, conv, False),
-        auv_1d=_auv(1, P, conv), auv_2d=_auv(2, P, conv), auv_3d=_auv(3, P, conv),
+        auv_1d=_auv(1, P, conv),
+        auv_2d=_auv(2, P, conv),
+        auv_3d=_auv(3, P, conv),
     )
 
 

@@ -6,6 +6,7 @@ success; it carries a marker, ``manifest.json`` (``"jetocp_result": true`` and t
 wrote), so that a later run may replace it — and only it: ``--out`` onto a folder jetocp did not
 write is refused (:func:`check_out_dir`).
 """
+
 from __future__ import annotations
 
 import contextlib
@@ -20,16 +21,26 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import orjson
 
 from .errors import InputError
 
-__all__ = ["atomic_dir", "check_out_dir", "MANIFEST", "write_json", "write_csv", "Progress",
-           "to_jsonable", "remove_temporaries", "record_command"]
+__all__ = [
+    "atomic_dir",
+    "check_out_dir",
+    "MANIFEST",
+    "write_json",
+    "write_csv",
+    "Progress",
+    "to_jsonable",
+    "remove_temporaries",
+    "record_command",
+]
 
 #: the marker file of a results folder
 MANIFEST = "manifest.json"
@@ -63,8 +74,7 @@ def _manifest(folder: Path) -> dict[str, Any] | None:
 
 def _files(folder: Path) -> list[str]:
     """Every file below ``folder`` (relative, '/'-separated), sorted."""
-    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
-                  if not p.is_dir())
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if not p.is_dir())
 
 
 def _contains(folder: Path, p: Path) -> bool:
@@ -96,19 +106,23 @@ def check_out_dir(out: str | Path, protect: Iterable[str | Path | None] = ()) ->
             raise no(f"contains {what}; give a new folder for the results")
     for p in protect:
         if p is not None and Path(p).exists() and _contains(o, Path(p).resolve()):
-            raise no(f"contains the input file '{p}' (replacing the folder would delete it); "
-                     f"give another folder")
+            raise no(
+                f"contains the input file '{p}' (replacing the folder would delete it); give another folder"
+            )
     replaces = False
     if o.is_dir() and any(o.iterdir()):
         m = _manifest(o)
         if m is None:
-            raise no(f"is a non-empty folder that jetocp did not write (no {MANIFEST}); give a "
-                     f"new or empty folder")
+            raise no(
+                f"is a non-empty folder that jetocp did not write (no {MANIFEST}); give a new or empty folder"
+            )
         foreign = [f for f in _files(o) if f != MANIFEST and f not in m["files"]]
         if foreign:
             more = f" and {len(foreign) - 3} more" if len(foreign) > 3 else ""
-            raise no(f"holds files jetocp did not write ({', '.join(foreign[:3])}{more}); move "
-                     f"them or give another folder")
+            raise no(
+                f"holds files jetocp did not write ({', '.join(foreign[:3])}{more}); move "
+                f"them or give another folder"
+            )
         replaces = True
     _check_writable(o, no)
     return replaces
@@ -143,7 +157,7 @@ def _signals_deferred() -> Iterator[None]:
     old = {}
     if threading.current_thread() is threading.main_thread():
         for s in (signal.SIGINT, signal.SIGTERM):
-            if signal.getsignal(s) is not None:       # None: a handler not set from Python
+            if signal.getsignal(s) is not None:  # None: a handler not set from Python
                 old[s] = signal.signal(s, lambda signum, frame: got.append(signum))
     try:
         with CRITICAL:
@@ -193,7 +207,7 @@ def atomic_dir(out: str | Path, protect: Iterable[str | Path | None] = ()) -> It
         os.chmod(tmp, 0o777 & ~umask)
         yield tmp
         _write_manifest(tmp)
-        replaces = check_out_dir(out, protect)    # the folder may have changed meanwhile
+        replaces = check_out_dir(out, protect)  # the folder may have changed meanwhile
     except BaseException:
         _remove(tmp)
         raise
@@ -203,8 +217,7 @@ def atomic_dir(out: str | Path, protect: Iterable[str | Path | None] = ()) -> It
         except OSError as exc:
             shutil.rmtree(tmp, ignore_errors=True)
             _TEMPORARIES.discard(tmp)
-            raise InputError(f"--out '{out}': cannot move the results there ({exc.strerror})"
-                             ) from None
+            raise InputError(f"--out '{out}': cannot move the results there ({exc.strerror})") from None
     if replaces:
         print(f"replaced earlier jetocp result in {out}")
 
@@ -215,7 +228,7 @@ def _move_into_place(tmp: Path, o: Path) -> None:
     old = None
     if o.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{o.name}.old-", dir=o.parent))
-        os.replace(o, old)            # onto the empty folder just made: a unique name
+        os.replace(o, old)  # onto the empty folder just made: a unique name
     try:
         os.replace(tmp, o)
     except OSError:
@@ -229,11 +242,17 @@ def _move_into_place(tmp: Path, o: Path) -> None:
 
 def _write_manifest(tmp: Path) -> None:
     from . import __version__
-    write_json(tmp / MANIFEST, {
-        "jetocp_result": True, "version": __version__,
-        "command": " ".join(["jetocp", *_COMMAND] if _COMMAND is not None else sys.argv),
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "files": _files(tmp)})
+
+    write_json(
+        tmp / MANIFEST,
+        {
+            "jetocp_result": True,
+            "version": __version__,
+            "command": " ".join(["jetocp", *_COMMAND] if _COMMAND is not None else sys.argv),
+            "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+            "files": _files(tmp),
+        },
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -266,8 +285,7 @@ def write_json(path: str | Path, data: Any) -> None:
 _CSV_BLOCK = 32768
 
 
-def write_csv(path: str | Path, columns: Mapping[str, Sequence[Any]],
-              progress: bool = True) -> None:
+def write_csv(path: str | Path, columns: Mapping[str, Sequence[Any]], progress: bool = True) -> None:
     """One column per key, all the same length: the text the csv module writes (CRLF line ends,
     minimal quoting) with floats as repr writes them (the shortest text that reads back as the
     same double). Float columns are formatted a block of rows at a time in C (orjson), ~25
@@ -275,8 +293,10 @@ def write_csv(path: str | Path, columns: Mapping[str, Sequence[Any]],
     names = list(columns)
     n = len(columns[names[0]]) if names else 0
     cols = [_csv_column(columns[k]) for k in names]
-    with open(path, "wb") as fh, Progress(n, f"writing {Path(path).name}",
-                                         delay=1.0 if progress else math.inf) as bar:
+    with (
+        open(path, "wb") as fh,
+        Progress(n, f"writing {Path(path).name}", delay=1.0 if progress else math.inf) as bar,
+    ):
         fh.write(",".join(_quote(str(k), len(names)) for k in names).encode("utf-8") + b"\r\n")
         for a in range(0, n, _CSV_BLOCK):
             b = min(n, a + _CSV_BLOCK)
@@ -287,8 +307,9 @@ def write_csv(path: str | Path, columns: Mapping[str, Sequence[Any]],
 def _csv_column(c: Sequence[Any]) -> np.ndarray | list[Any]:
     """A float64 array (the fast path: float arrays, lists of floats) or a list of the values
     (formatted one by one: ints, bools, strings, None, mixed)."""
-    if isinstance(c, np.ndarray) and c.dtype.kind == "f" or not isinstance(c, np.ndarray) and \
-            len(c) and all(isinstance(v, (float, np.floating)) for v in c):
+    if (isinstance(c, np.ndarray) and c.dtype.kind == "f") or (
+        not isinstance(c, np.ndarray) and len(c) and all(isinstance(v, (float, np.floating)) for v in c)
+    ):
         return np.ascontiguousarray(c, dtype=np.float64)
     return list(c)
 
@@ -299,8 +320,7 @@ def _csv_block(cols: list[Any], a: int, b: int, ncols: int) -> bytes:
     runs: list[Any] = []
     for c in cols:
         if isinstance(c, np.ndarray):
-            if runs and isinstance(runs[-1], list) and runs[-1] and \
-                    isinstance(runs[-1][0], np.ndarray):
+            if runs and isinstance(runs[-1], list) and runs[-1] and isinstance(runs[-1][0], np.ndarray):
                 runs[-1].append(c)
             else:
                 runs.append([c])
@@ -323,13 +343,30 @@ def _csv_block(cols: list[Any], a: int, b: int, ncols: int) -> bytes:
 _REPR_ONLY = (1e-10, 1.1e-4)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _orjson_writes_repr() -> bool:
     """orjson's text of a double outside _REPR_ONLY is repr's since orjson 3.11.7 (before, e.g.
     1e16 was '1e16'): checked once on the forms that differed, else the (slower) repr path."""
-    probe = [1e16, 1.5e16, 1e22, 1.2345678901234567e19, 1e308, 1.7976931348623157e308, 1e15,
-             5e-324, 2.2250738585072014e-308, 5e-11, 0.1, 100.0, 123456.789, -0.0, 0.0,
-             9007199254740993.0, 1 / 3, 2.5e-300]
+    probe = [
+        1e16,
+        1.5e16,
+        1e22,
+        1.2345678901234567e19,
+        1e308,
+        1.7976931348623157e308,
+        1e15,
+        5e-324,
+        2.2250738585072014e-308,
+        5e-11,
+        0.1,
+        100.0,
+        123456.789,
+        -0.0,
+        0.0,
+        9007199254740993.0,
+        1 / 3,
+        2.5e-300,
+    ]
     return all(orjson.dumps(v).decode() == repr(v) for v in probe)
 
 
@@ -349,7 +386,7 @@ def _float_rows(block: np.ndarray) -> bytes:
     text = orjson.dumps(block, option=orjson.OPT_SERIALIZE_NUMPY)[2:-2].replace(b"],[", b"\r\n")
     if fix:
         parts = text.split(b"null")
-        text = b"".join(p for pair in zip(parts, fix + [b""]) for p in pair)
+        text = b"".join(p for pair in zip(parts, [*fix, b""]) for p in pair)
     return text
 
 
@@ -390,8 +427,8 @@ class Progress:
         self._shown = False
         if math.isfinite(delay) and _isatty(self.stream):
             from tqdm import tqdm
-            self._bar = tqdm(total=self.total, desc=label, delay=delay, file=self.stream,
-                             leave=True)
+
+            self._bar = tqdm(total=self.total, desc=label, delay=delay, file=self.stream, leave=True)
 
     def update(self, n: int = 1) -> None:
         self.n = min(self.n + n, self.total)
@@ -401,16 +438,25 @@ class Progress:
         now = time.perf_counter()
         if not math.isfinite(self.delay) or now - self.t0 < self.delay:
             return
-        if (not self._shown or now - self._last_t >= self.EVERY_S
-                or self.n - self._last_n >= self.EVERY_SHARE * self.total
-                or self.n == self.total):
+        if (
+            not self._shown
+            or now - self._last_t >= self.EVERY_S
+            or self.n - self._last_n >= self.EVERY_SHARE * self.total
+            or self.n == self.total
+        ):
             self._line(now)
 
     def _line(self, now: float) -> None:
         from tqdm import tqdm
-        text = tqdm.format_meter(self.n, self.total, now - self.t0, prefix=self.label,
-                                 bar_format="{desc}: {percentage:3.0f}% ({n_fmt}/{total_fmt}), "
-                                            "{elapsed} elapsed, {remaining} left")
+
+        text = tqdm.format_meter(
+            self.n,
+            self.total,
+            now - self.t0,
+            prefix=self.label,
+            bar_format="{desc}: {percentage:3.0f}% ({n_fmt}/{total_fmt}), "
+            "{elapsed} elapsed, {remaining} left",
+        )
         self.stream.write(text + "\n")
         self.stream.flush()
         self._shown, self._last_t, self._last_n = True, now, self.n
@@ -422,7 +468,7 @@ class Progress:
         elif self._shown and self._last_n < self.n:
             self._line(time.perf_counter())
 
-    def __enter__(self) -> "Progress":
+    def __enter__(self) -> Progress:
         return self
 
     def __exit__(self, *exc: Any) -> None:

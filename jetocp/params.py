@@ -8,36 +8,69 @@ Two presets: :func:`thesis` (the dissertation's numbers and conventions exactly)
 Angles are radians inside; any field whose unit is ``rad`` may also be given in degrees from a
 dict/TOML/CLI with the key ``<name>_deg``.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import difflib
 import math
 import tomllib
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Literal, Mapping
+from typing import Any, Literal
 
 import numpy as np
 
 from .errors import ParameterError
 
 __all__ = [
-    "Environment", "Jetpack", "Hydraulics", "AUV", "Conventions", "Parameters",
-    "thesis", "default", "preset", "PRESETS", "SECTIONS", "numeric_names", "field_specs",
-    "from_degrees", "to_degrees",
+    "Environment",
+    "Jetpack",
+    "Hydraulics",
+    "AUV",
+    "Conventions",
+    "Parameters",
+    "thesis",
+    "default",
+    "preset",
+    "PRESETS",
+    "SECTIONS",
+    "numeric_names",
+    "field_specs",
+    "from_degrees",
+    "to_degrees",
 ]
 
 
-def _num(default: float, unit: str, lo: float, hi: float, doc: str, *, lo_open: bool = False,
-         hi_open: bool = False, integer: bool = False, ref: str = "") -> Any:
-    return field(default=default, metadata=dict(kind="int" if integer else "float", unit=unit,
-                                                lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open,
-                                                doc=doc, ref=ref))
+def _num(
+    default: float,
+    unit: str,
+    lo: float,
+    hi: float,
+    doc: str,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    integer: bool = False,
+    ref: str = "",
+) -> Any:
+    return field(
+        default=default,
+        metadata=dict(
+            kind="int" if integer else "float",
+            unit=unit,
+            lo=lo,
+            hi=hi,
+            lo_open=lo_open,
+            hi_open=hi_open,
+            doc=doc,
+            ref=ref,
+        ),
+    )
 
 
 def _choice(default: str, choices: tuple[str, ...], doc: str, ref: str = "") -> Any:
-    return field(default=default, metadata=dict(kind="choice", unit="-", choices=choices, doc=doc,
-                                                ref=ref))
+    return field(default=default, metadata=dict(kind="choice", unit="-", choices=choices, doc=doc, ref=ref))
 
 
 def _flag(default: bool, doc: str, ref: str = "") -> Any:
@@ -78,8 +111,7 @@ def _check(key: str, value: Any, md: Mapping[str, Any]) -> Any:
         if not isinstance(value, str) or value not in md["choices"]:
             raise ParameterError(f"{key} = {value!r}: not allowed, expected {allowed}")
         return value
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer,
-                                                                      np.floating)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ParameterError(f"{key} = {value!r}: wrong type, expected {allowed}")
     v = float(value)
     if not math.isfinite(v):
@@ -87,7 +119,7 @@ def _check(key: str, value: Any, md: Mapping[str, Any]) -> Any:
     if kind == "int":
         if v != round(v):
             raise ParameterError(f"{key} = {value!r}: not an integer, expected {allowed}")
-        v = int(round(v))
+        v = round(v)
     lo, hi = md["lo"], md["hi"]
     if v < lo or v > hi or (md["lo_open"] and v == lo) or (md["hi_open"] and v == hi):
         # an angle typed in degrees under the radian key is the likely mistake: name the other key
@@ -96,13 +128,22 @@ def _check(key: str, value: Any, md: Mapping[str, Any]) -> Any:
     return v
 
 
-def from_degrees(key: str, value: Any, lo: float, hi: float, *, lo_open: bool = False,
-                 hi_open: bool = False, unit: str = "deg") -> float:
+def from_degrees(
+    key: str,
+    value: Any,
+    lo: float,
+    hi: float,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    unit: str = "deg",
+) -> float:
     """An angle (or angular rate) given in degrees, as radians. ``lo``, ``hi``: the radian
     range. Checked in degrees, so a message quotes the number the user typed under ``key``
     (e.g. ``jetpack.alpha_max_deg = 90: out of range, expected a number in (0, 90) deg``)."""
-    md = dict(kind="float", unit=unit, lo=math.degrees(lo), hi=math.degrees(hi),
-              lo_open=lo_open, hi_open=hi_open)
+    md = dict(
+        kind="float", unit=unit, lo=math.degrees(lo), hi=math.degrees(hi), lo_open=lo_open, hi_open=hi_open
+    )
     rad = math.radians(_check(key, value, md))
     if rad < lo or rad > hi or (lo_open and rad == lo) or (hi_open and rad == hi):
         # within the range in degrees, at its bound after the conversion's rounding
@@ -136,10 +177,8 @@ class Environment(_Section):
     rho: float = _num(1000.0, "kg/m^3", 500, 2000, "water density", ref="Table 6.1")
     g: float = _num(9.81, "m/s^2", 0.1, 30, "gravitational acceleration")
     nu: float = _num(1.01e-6, "m^2/s", 1e-8, 1e-3, "kinematic viscosity of water", ref="App. B")
-    rho_air: float = _num(1.23, "kg/m^3", 0, 10, "air density (drag on the pilot)",
-                          ref="Table 6.1")
-    p_atm: float = _num(101325.0, "Pa", 0, 2e5, "atmospheric pressure (gauge -> absolute)",
-                        ref="Sec 5.3.4")
+    rho_air: float = _num(1.23, "kg/m^3", 0, 10, "air density (drag on the pilot)", ref="Table 6.1")
+    p_atm: float = _num(101325.0, "Pa", 0, 2e5, "atmospheric pressure (gauge -> absolute)", ref="Sec 5.3.4")
 
 
 @dataclass(frozen=True)
@@ -147,23 +186,33 @@ class Jetpack(_Section):
     """Pilot + pack, feed-hose and nozzle geometry, drag, thrust-vector limit (Table 6.1)."""
 
     _name = "jetpack"
-    m_dry: float = _num(77.0, "kg", 0, 1000, "dry mass, pilot + pack", lo_open=True,
-                        ref="Table 6.1")
-    kappa: float = _num(1.1, "-", 1.0, 1.3, "hose-water mass factor (water in wye etc.)",
-                        ref="Eq 3.5-3.7")
+    m_dry: float = _num(77.0, "kg", 0, 1000, "dry mass, pilot + pack", lo_open=True, ref="Table 6.1")
+    kappa: float = _num(1.1, "-", 1.0, 1.3, "hose-water mass factor (water in wye etc.)", ref="Eq 3.5-3.7")
     D1: float = _num(0.10, "m", 0, 1, "feed-hose inner diameter", lo_open=True, ref="Table 6.1")
     D2: float = _num(0.05, "m", 0, 1, "diameter of one nozzle", lo_open=True, ref="Table 6.1")
     n_nozzles: int = _num(2, "-", 1, 8, "number of nozzles", integer=True, ref="Sec 3.2")
     C_Dh: float = _num(1.16, "-", 0, 5, "drag coefficient of the pilot", ref="Table 6.1")
-    A_h: float = _num(0.55, "m^2", 0, 5, "frontal area of the pilot", lo_open=True,
-                      ref="Table 6.1")
+    A_h: float = _num(0.55, "m^2", 0, 5, "frontal area of the pilot", lo_open=True, ref="Table 6.1")
     C_Dhose: float = _num(1.0, "-", 0, 5, "drag coefficient of the lifted hose", ref="Eq 6.8")
-    z_drag: float = _num(10.0, "m", 0, 200, "altitude at which the average hose drag is frozen "
-                         "(drag = 'hose_average_frozen')", ref="Eq 6.8-6.10")
-    alpha_max: float = _num(math.radians(45.0), "rad", 0, math.pi / 2, "thrust-vector angle limit",
-                            lo_open=True, hi_open=True, ref="Sec 6.2.3")
-    psi: float = _num(math.radians(20.0), "rad", -math.pi, math.pi, "yaw angle of 3D flight",
-                      ref="Sec 6.2.5")
+    z_drag: float = _num(
+        10.0,
+        "m",
+        0,
+        200,
+        "altitude at which the average hose drag is frozen (drag = 'hose_average_frozen')",
+        ref="Eq 6.8-6.10",
+    )
+    alpha_max: float = _num(
+        math.radians(45.0),
+        "rad",
+        0,
+        math.pi / 2,
+        "thrust-vector angle limit",
+        lo_open=True,
+        hi_open=True,
+        ref="Sec 6.2.3",
+    )
+    psi: float = _num(math.radians(20.0), "rad", -math.pi, math.pi, "yaw angle of 3D flight", ref="Sec 6.2.5")
 
 
 @dataclass(frozen=True)
@@ -172,15 +221,13 @@ class Hydraulics(_Section):
 
     _name = "hydraulics"
     L: float = _num(15.0, "m", 0, 1000, "feed-hose length", lo_open=True, ref="App. B")
-    f: float = _num(0.02, "-", 0, 0.2, "Darcy friction factor (friction = 'fixed')",
-                    lo_open=True, ref="App. B")
+    f: float = _num(
+        0.02, "-", 0, 0.2, "Darcy friction factor (friction = 'fixed')", lo_open=True, ref="App. B"
+    )
     roughness: float = _num(0.07e-3, "m", 0, 0.01, "absolute hose roughness", ref="Sec 5.3.4")
-    K_minor: float = _num(0.2, "-", 0, 5, "minor-loss factor on the jet dynamic head",
-                          ref="Eq 3.25")
-    eta: float = _num(0.8, "-", 0, 1, "pump motor mechanical efficiency", lo_open=True,
-                      ref="Sec 6.3.1")
-    mdot_max: float = _num(116.0, "kg/s", 0, 2000, "pump mass-flow limit", lo_open=True,
-                           ref="Sec 6.2.4")
+    K_minor: float = _num(0.2, "-", 0, 5, "minor-loss factor on the jet dynamic head", ref="Eq 3.25")
+    eta: float = _num(0.8, "-", 0, 1, "pump motor mechanical efficiency", lo_open=True, ref="Sec 6.3.1")
+    mdot_max: float = _num(116.0, "kg/s", 0, 2000, "pump mass-flow limit", lo_open=True, ref="Sec 6.2.4")
 
 
 @dataclass(frozen=True)
@@ -194,12 +241,18 @@ class AUV(_Section):
     A_AL: float = _num(0.6, "m^2", 0, 20, "cross-flow area", lo_open=True, ref="Table 6.7")
     C_DA: float = _num(0.7, "-", 0, 5, "axial drag coefficient", ref="Table 6.7")
     C_DAL: float = _num(0.83, "-", 0, 5, "cross-flow drag coefficient", ref="Table 6.7")
-    C_DAz: float = _num(0.83, "-", 0, 5, "heave drag coefficient (on A_AL; the dissertation has "
-                        "none: set 0 for its Eq 6.19)", ref="Eq 6.19")
-    V_B: float = _num(math.pi / 4 * 0.3 ** 2 * 2.0, "m^3", 0, 100, "displaced hull volume",
-                      lo_open=True, ref="Sec 6.2.6")
-    eta: float = _num(0.8, "-", 0, 1, "propeller motor mechanical efficiency", lo_open=True,
-                      ref="Eq 4.16")
+    C_DAz: float = _num(
+        0.83,
+        "-",
+        0,
+        5,
+        "heave drag coefficient (on A_AL; the dissertation has none: set 0 for its Eq 6.19)",
+        ref="Eq 6.19",
+    )
+    V_B: float = _num(
+        math.pi / 4 * 0.3**2 * 2.0, "m^3", 0, 100, "displaced hull volume", lo_open=True, ref="Sec 6.2.6"
+    )
+    eta: float = _num(0.8, "-", 0, 1, "propeller motor mechanical efficiency", lo_open=True, ref="Eq 4.16")
     mdot_p_max: float = _num(600.0, "kg/s", 0, 1e4, "propeller mass-flow limit", lo_open=True)
 
 
@@ -209,43 +262,63 @@ class Conventions(_Section):
 
     _name = "model"
     exit_area: Literal["thesis", "consistent"] = _choice(
-        "consistent", ("thesis", "consistent"),
+        "consistent",
+        ("thesis", "consistent"),
         "'thesis': thrust on ONE nozzle's area pi*D2^2/4 but jet velocity of the hydraulics over "
-        "n nozzles (the dissertation's mix); 'consistent': n*pi*D2^2/4 everywhere", ref="SPEC §3")
+        "n nozzles (the dissertation's mix); 'consistent': n*pi*D2^2/4 everywhere",
+        ref="SPEC §3",
+    )
     areas: Literal["exact", "table_6_1"] = _choice(
-        "exact", ("exact", "table_6_1"),
+        "exact",
+        ("exact", "table_6_1"),
         "'exact': pi*D^2/4 (what the Simulink runs used); 'table_6_1': the rounded "
-        "A1 = 0.0079, A2 = 0.002 m^2 of Table 6.1 (only valid for D1 0.10, D2 0.05)", ref="SPEC §7")
-    friction: Literal["fixed", "laminar", "blasius", "swamee_jain", "haaland", "colebrook"] = \
-        _choice("colebrook", ("fixed", "laminar", "blasius", "swamee_jain", "haaland",
-                              "colebrook"),
-                "Darcy friction factor of the feed hose", ref="App. A")
+        "A1 = 0.0079, A2 = 0.002 m^2 of Table 6.1 (only valid for D1 0.10, D2 0.05)",
+        ref="SPEC §7",
+    )
+    friction: Literal["fixed", "laminar", "blasius", "swamee_jain", "haaland", "colebrook"] = _choice(
+        "colebrook",
+        ("fixed", "laminar", "blasius", "swamee_jain", "haaland", "colebrook"),
+        "Darcy friction factor of the feed hose",
+        ref="App. A",
+    )
     drag: Literal["human", "hose_average", "hose_average_frozen"] = _choice(
-        "hose_average", ("human", "hose_average", "hose_average_frozen"),
+        "hose_average",
+        ("human", "hose_average", "hose_average_frozen"),
         "'human': C_Dh*A_h only; 'hose_average': (C_Dh A_h + C_Dhose z D1) with the hose area at "
-        "the current altitude; 'hose_average_frozen': the same at z_drag", ref="Eq 6.8-6.10")
+        "the current altitude; 'hose_average_frozen': the same at z_drag",
+        ref="Eq 6.8-6.10",
+    )
     drag_sign: Literal["signed", "thesis"] = _choice(
-        "signed", ("signed", "thesis"),
+        "signed",
+        ("signed", "thesis"),
         "'signed': drag ~ v|v| opposes motion; 'thesis': v^2 as printed (wrong for v < 0)",
-        ref="Eq 6.5")
+        ref="Eq 6.5",
+    )
     ram_drag: Literal["speed", "vector"] = _choice(
-        "speed", ("speed", "vector"),
+        "speed",
+        ("speed", "vector"),
         "momentum of the incoming water: 'speed': F_T = mdot (vj - |v|) along the thrust axis "
         "(1D: vj - v_z), as the dissertation; 'vector': mdot vj along the axis minus mdot v "
         "along the velocity (water taken in at rest, ram drag opposing motion)",
-        ref="Eq 3.10, 3.71, 3.121")
+        ref="Eq 3.10, 3.71, 3.121",
+    )
     propeller: Literal["eq4_10", "momentum"] = _choice(
-        "momentum", ("eq4_10", "momentum"),
+        "momentum",
+        ("eq4_10", "momentum"),
         "AUV thrust from propeller flow: 'eq4_10': mdot_p (mdot_p/(rho A_p) - v) (reproduces "
         "Fig 6.27); 'momentum': actuator-disc momentum theory, twice that (Eq 4.12/4.30)",
-        ref="Eq 4.10, 4.12")
+        ref="Eq 4.10, 4.12",
+    )
     intake_velocity_head: bool = _flag(
-        False, "subtract the intake velocity head v_i^2/2g of a moving AUV from the pump head",
-        ref="Eq 3.21")
+        False, "subtract the intake velocity head v_i^2/2g of a moving AUV from the pump head", ref="Eq 3.21"
+    )
 
 
 SECTIONS: dict[str, type[_Section]] = {
-    "env": Environment, "jetpack": Jetpack, "hydraulics": Hydraulics, "auv": AUV,
+    "env": Environment,
+    "jetpack": Jetpack,
+    "hydraulics": Hydraulics,
+    "auv": AUV,
     "model": Conventions,
 }
 
@@ -256,15 +329,13 @@ def field_specs() -> list[dict[str, Any]]:
     for sname, cls in SECTIONS.items():
         for f in dataclasses.fields(cls):
             md = dict(f.metadata)
-            out.append(dict(key=f"{sname}.{f.name}", default=f.default, allowed=_range_text(md),
-                            **md))
+            out.append(dict(key=f"{sname}.{f.name}", default=f.default, allowed=_range_text(md), **md))
     return out
 
 
 def numeric_names() -> list[str]:
     """Names ``section.field`` of the numeric parameters, in the order of :meth:`Parameters.vector`."""
-    return [f"{s}.{f.name}" for s, cls in SECTIONS.items() if s != "model"
-            for f in dataclasses.fields(cls)]
+    return [f"{s}.{f.name}" for s, cls in SECTIONS.items() if s != "model" for f in dataclasses.fields(cls)]
 
 
 @dataclass(frozen=True)
@@ -281,12 +352,15 @@ class Parameters:
     def __post_init__(self) -> None:
         j = self.jetpack
         if j.D2 >= j.D1:
-            raise ParameterError(f"jetpack.D2 = {j.D2:g}: must be smaller than jetpack.D1 = "
-                                 f"{j.D1:g} m (the nozzle is fed by the hose)")
-        if self.model.areas == "table_6_1" and (abs(j.D1 - 0.10) > 1e-12
-                                                or abs(j.D2 - 0.05) > 1e-12):
-            raise ParameterError("model.areas = 'table_6_1': Table 6.1's rounded areas exist only "
-                                 "for D1 = 0.10 m, D2 = 0.05 m; use 'exact' for other sizes")
+            raise ParameterError(
+                f"jetpack.D2 = {j.D2:g}: must be smaller than jetpack.D1 = "
+                f"{j.D1:g} m (the nozzle is fed by the hose)"
+            )
+        if self.model.areas == "table_6_1" and (abs(j.D1 - 0.10) > 1e-12 or abs(j.D2 - 0.05) > 1e-12):
+            raise ParameterError(
+                "model.areas = 'table_6_1': Table 6.1's rounded areas exist only "
+                "for D1 = 0.10 m, D2 = 0.05 m; use 'exact' for other sizes"
+            )
 
     # -- conversion ---------------------------------------------------------------------------
     def to_dict(self) -> dict[str, dict[str, Any]]:
@@ -295,16 +369,23 @@ class Parameters:
 
     def vector(self) -> np.ndarray:
         """Numeric parameters as the vector ``p`` every model Function takes (order: numeric_names)."""
-        return np.array([float(getattr(getattr(self, s), f.name)) for s, cls in SECTIONS.items()
-                         if s != "model" for f in dataclasses.fields(cls)])
+        return np.array(
+            [
+                float(getattr(getattr(self, s), f.name))
+                for s, cls in SECTIONS.items()
+                if s != "model"
+                for f in dataclasses.fields(cls)
+            ]
+        )
 
     def get(self, key: str) -> Any:
         """Value of ``section.field``."""
         s, f = _split_key(key)
         return getattr(getattr(self, s), f)
 
-    def override(self, values: Mapping[str, Any] | Iterable[str] | None = None,
-                 name: str | None = None) -> "Parameters":
+    def override(
+        self, values: Mapping[str, Any] | Iterable[str] | None = None, name: str | None = None
+    ) -> Parameters:
         """A copy with fields replaced.
 
         ``values`` is a nested mapping ``{"jetpack": {"m_dry": 90}}``, a flat one
@@ -321,17 +402,21 @@ class Parameters:
                 base = f[:-4]
                 if base in data[s] and _meta(s, base)["unit"] == "rad":
                     if f"{s}.{base}" in flat:
-                        raise ParameterError(f"{key} and {s}.{base}: the same angle twice; give "
-                                             f"it once, in degrees ({key}) or radians")
+                        raise ParameterError(
+                            f"{key} and {s}.{base}: the same angle twice; give "
+                            f"it once, in degrees ({key}) or radians"
+                        )
                     md = _meta(s, base)
-                    data[s][base] = from_degrees(key, value, md["lo"], md["hi"],
-                                                 lo_open=md["lo_open"], hi_open=md["hi_open"])
+                    data[s][base] = from_degrees(
+                        key, value, md["lo"], md["hi"], lo_open=md["lo_open"], hi_open=md["hi_open"]
+                    )
                     continue
             if f not in data[s]:
                 raise ParameterError(_unknown(f"{s}.{f}", _all_keys()))
             data[s][f] = value
-        return Parameters(**{s: SECTIONS[s](**data[s]) for s in SECTIONS},
-                          name=self.name if name is None else name)
+        return Parameters(
+            **{s: SECTIONS[s](**data[s]) for s in SECTIONS}, name=self.name if name is None else name
+        )
 
 
 def _meta(section: str, name: str) -> Mapping[str, Any]:
@@ -351,9 +436,11 @@ def _unknown(key: str, valid: list[str]) -> str:
 def _split_key(key: str) -> tuple[str, str]:
     parts = key.split(".")
     if len(parts) != 2 or parts[0] not in SECTIONS:
-        raise ParameterError(_unknown(key, _all_keys()) if len(parts) == 2 else
-                             f"parameter key '{key}': expected 'section.field' with section one "
-                             f"of {', '.join(SECTIONS)}")
+        raise ParameterError(
+            _unknown(key, _all_keys())
+            if len(parts) == 2
+            else f"parameter key '{key}': expected 'section.field' with section one of {', '.join(SECTIONS)}"
+        )
     return parts[0], parts[1]
 
 
@@ -371,20 +458,21 @@ def _flatten(values: Mapping[str, Any] | Iterable[str]) -> dict[str, Any]:
         flat: dict[str, Any] = {}
         for item in values:
             if "=" not in item:
-                raise ParameterError(f"--set '{item}': expected section.field=value, e.g. "
-                                     f"jetpack.m_dry=90")
+                raise ParameterError(f"--set '{item}': expected section.field=value, e.g. jetpack.m_dry=90")
             k, v = item.split("=", 1)
             flat[k.strip()] = parse_value(v.strip())
         return flat
     flat = {}
     for k, v in values.items():
         if k in SECTIONS and not isinstance(v, Mapping):
-            raise ParameterError(f"params.{k} = {v!r}: expected a table of {k} parameters "
-                                 f"([params.{k}] and its keys)")
+            raise ParameterError(
+                f"params.{k} = {v!r}: expected a table of {k} parameters ([params.{k}] and its keys)"
+            )
         if isinstance(v, Mapping):
             if k not in SECTIONS:
-                raise ParameterError(f"unknown parameter section '{k}': expected one of "
-                                     f"{', '.join(SECTIONS)}")
+                raise ParameterError(
+                    f"unknown parameter section '{k}': expected one of {', '.join(SECTIONS)}"
+                )
             for kk, vv in v.items():
                 flat[f"{k}.{kk}"] = vv
         else:
@@ -397,12 +485,22 @@ def thesis() -> Parameters:
     two-nozzle hydraulics, exact areas, fixed f = 0.02, human drag, drag ~ v², thrust relative to
     speed, Eq 4.10 propeller, AUV volume back-computed from the reported buoyancy 1382.15 N
     (a 2 m × Ø0.3 m cylinder would displace 0.14137 m³ = 1386.9 N)."""
-    return default().override({
-        "model": dict(exit_area="thesis", areas="exact", friction="fixed", drag="human",
-                      drag_sign="thesis", ram_drag="speed", propeller="eq4_10",
-                      intake_velocity_head=False),
-        "auv": dict(V_B=1382.15 / (1000.0 * 9.81), C_DAz=0.0),
-    }, name="thesis")
+    return default().override(
+        {
+            "model": dict(
+                exit_area="thesis",
+                areas="exact",
+                friction="fixed",
+                drag="human",
+                drag_sign="thesis",
+                ram_drag="speed",
+                propeller="eq4_10",
+                intake_velocity_head=False,
+            ),
+            "auv": dict(V_B=1382.15 / (1000.0 * 9.81), C_DAz=0.0),
+        },
+        name="thesis",
+    )
 
 
 def default() -> Parameters:
@@ -419,6 +517,7 @@ PRESETS = {"thesis": thesis, "default": default}
 def preset(name: str) -> Parameters:
     """A preset by name ('thesis' or 'default')."""
     if name not in PRESETS:
-        raise ParameterError(f"preset = {name!r}: unknown, expected one of "
-                             f"{', '.join(repr(p) for p in PRESETS)}")
+        raise ParameterError(
+            f"preset = {name!r}: unknown, expected one of {', '.join(repr(p) for p in PRESETS)}"
+        )
     return PRESETS[name]()

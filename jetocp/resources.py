@@ -1,9 +1,10 @@
 """Memory: estimate before starting, refuse what would not fit."""
+
 from __future__ import annotations
 
 import contextlib
 import os
-from typing import Iterator
+from collections.abc import Iterator
 
 from .errors import InputError
 
@@ -43,9 +44,11 @@ def check_memory(estimate: float, what: str, hint: str = "") -> None:
     limit = SAFE_SHARE * available_memory()
     if estimate > limit:
         tail = f"; {hint}" if hint else ""
-        raise InputError(f"{what}: needs about {_fmt(estimate)} of memory, more than the "
-                         f"{_fmt(limit)} limit ({SAFE_SHARE:.0%} of the {_fmt(limit / SAFE_SHARE)} "
-                         f"available){tail}")
+        raise InputError(
+            f"{what}: needs about {_fmt(estimate)} of memory, more than the "
+            f"{_fmt(limit)} limit ({SAFE_SHARE:.0%} of the {_fmt(limit / SAFE_SHARE)} "
+            f"available){tail}"
+        )
 
 
 @contextlib.contextmanager
@@ -56,5 +59,7 @@ def memory_guard(estimate: float, what: str, hint: str = "") -> Iterator[None]:
         yield
     except MemoryError:
         tail = f"; {hint}" if hint else ""
-        raise InputError(f"{what}: ran out of memory (estimated {_fmt(estimate)}, "
-                         f"{_fmt(available_memory())} available now){tail}") from None
+        raise InputError(
+            f"{what}: ran out of memory (estimated {_fmt(estimate)}, "
+            f"{_fmt(available_memory())} available now){tail}"
+        ) from None

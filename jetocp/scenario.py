@@ -11,6 +11,7 @@ A scenario is a TOML document::
 
 Unknown keys anywhere are errors naming the key, its table and the closest valid key.
 """
+
 from __future__ import annotations
 
 import difflib
@@ -21,17 +22,36 @@ import re
 import stat
 import sys
 import tomllib
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from .errors import InputError, ParameterError
-from .params import Parameters, preset as _preset
+from .params import Parameters
+from .params import preset as _preset
 
-__all__ = ["Scenario", "load_scenario", "load_toml", "read_scenario_text", "check_keys",
-           "get_number", "bundled_dir", "bundled_scenarios", "bundled_scenario", "find_scenario",
-           "resolve_reference", "split_overrides", "set_path", "KINDS", "STDIN", "is_stdin",
-           "existing_input", "scenario_folder", "scenario_name"]
+__all__ = [
+    "Scenario",
+    "load_scenario",
+    "load_toml",
+    "read_scenario_text",
+    "check_keys",
+    "get_number",
+    "bundled_dir",
+    "bundled_scenarios",
+    "bundled_scenario",
+    "find_scenario",
+    "resolve_reference",
+    "split_overrides",
+    "set_path",
+    "KINDS",
+    "STDIN",
+    "is_stdin",
+    "existing_input",
+    "scenario_folder",
+    "scenario_name",
+]
 
 KINDS = ("simulate", "sweep", "size", "optimise", "batch")
 _TOP_KEYS = {"kind", "description", "preset", "params"}
@@ -61,7 +81,7 @@ def scenario_name(path: str | Path | None) -> str:
 
 
 def closest(key: str, valid: Iterable[str]) -> str:
-    """"; did you mean 'x'?" for the closest valid key, or ''."""
+    """ "; did you mean 'x'?" for the closest valid key, or ''."""
     m = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
     return f"; did you mean '{m[0]}'?" if m else ""
 
@@ -71,8 +91,9 @@ def check_keys(table: Mapping[str, Any], allowed: Iterable[str], where: str) -> 
     allowed = list(allowed)
     for k in table:
         if k not in allowed:
-            raise InputError(f"{where}: unknown key '{k}'{closest(k, allowed)} "
-                             f"(allowed: {', '.join(sorted(allowed))})")
+            raise InputError(
+                f"{where}: unknown key '{k}'{closest(k, allowed)} (allowed: {', '.join(sorted(allowed))})"
+            )
 
 
 def require(table: Mapping[str, Any], key: str, where: str) -> Any:
@@ -82,9 +103,18 @@ def require(table: Mapping[str, Any], key: str, where: str) -> Any:
     return table[key]
 
 
-def get_number(table: Mapping[str, Any], key: str, where: str, default: float | None = None, *,
-               lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False,
-               integer: bool = False, unit: str = "") -> float:
+def get_number(
+    table: Mapping[str, Any],
+    key: str,
+    where: str,
+    default: float | None = None,
+    *,
+    lo: float = -math.inf,
+    hi: float = math.inf,
+    lo_open: bool = False,
+    integer: bool = False,
+    unit: str = "",
+) -> float:
     """A finite number from a table, range-checked, with a message naming table, key and range."""
     if key not in table:
         if default is None:
@@ -154,7 +184,7 @@ def existing_input(name: str | Path) -> Path | None:
         p.stat()
     except (FileNotFoundError, NotADirectoryError):
         return None
-    except OSError:               # there, but not to be looked at (permissions): load_toml says so
+    except OSError:  # there, but not to be looked at (permissions): load_toml says so
         return p
     return p
 
@@ -171,7 +201,7 @@ def _stream_key(path: str | Path) -> tuple[Any, ...] | None:
     try:
         fd = sys.stdin.fileno() if is_stdin(path) else None
         st = os.fstat(fd) if fd is not None else os.stat(path)
-    except (OSError, ValueError, AttributeError):   # a replaced sys.stdin without a descriptor
+    except (OSError, ValueError, AttributeError):  # a replaced sys.stdin without a descriptor
         return None
     return (str(path), st.st_dev, st.st_ino, st.st_mtime_ns)
 
@@ -180,11 +210,15 @@ def _read_bytes(path: str | Path, where: str) -> bytes:
     """The bytes of a file, a pipe or standard input, at most MAX_SCENARIO_BYTES of them."""
     if is_stdin(path):
         if sys.stdin is None or sys.stdin.closed:
-            raise InputError(f"{where}: standard input is closed; pipe a scenario in "
-                             f"(jetocp run - < s.toml) or name a file")
-        if sys.stdin.isatty():     # reading would wait for typing: say how to use '-' instead
-            raise InputError(f"{where}: standard input is a terminal; pipe a scenario in "
-                             f"(jetocp run - < s.toml) or name a file")
+            raise InputError(
+                f"{where}: standard input is closed; pipe a scenario in "
+                f"(jetocp run - < s.toml) or name a file"
+            )
+        if sys.stdin.isatty():  # reading would wait for typing: say how to use '-' instead
+            raise InputError(
+                f"{where}: standard input is a terminal; pipe a scenario in "
+                f"(jetocp run - < s.toml) or name a file"
+            )
         try:
             data = getattr(sys.stdin, "buffer", sys.stdin).read(MAX_SCENARIO_BYTES + 1)
         except OSError as exc:
@@ -214,19 +248,20 @@ def read_scenario_text(path: str | Path) -> str:
         if key is not None:
             _STREAMS[key] = data
     if len(data) > MAX_SCENARIO_BYTES:
-        raise InputError(f"{where}: larger than {MAX_SCENARIO_BYTES >> 20} MB — not a scenario "
-                         f"(a scenario is a short TOML file)")
+        raise InputError(
+            f"{where}: larger than {MAX_SCENARIO_BYTES >> 20} MB — not a scenario "
+            f"(a scenario is a short TOML file)"
+        )
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise InputError(f"{where}: not UTF-8 text (UTF-16, by its byte-order mark); save it "
-                         f"as UTF-8")
+        raise InputError(f"{where}: not UTF-8 text (UTF-16, by its byte-order mark); save it as UTF-8")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise InputError(f"{where}: not UTF-8 text (byte {exc.start + 1} is "
-                         f"0x{data[exc.start]:02x}); save it as UTF-8") from None
+        raise InputError(
+            f"{where}: not UTF-8 text (byte {exc.start + 1} is 0x{data[exc.start]:02x}); save it as UTF-8"
+        ) from None
     if not text.strip():
-        raise InputError(f"{where}: empty (expected a TOML scenario, e.g. kind = \"simulate\" "
-                         f"and its tables)")
+        raise InputError(f'{where}: empty (expected a TOML scenario, e.g. kind = "simulate" and its tables)')
     return text
 
 
@@ -242,21 +277,28 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         lone_cr = "\r" in text.replace("\r\n", "")
         hint = " (its lines end in a bare CR: save it with LF or CRLF line ends)" if lone_cr else ""
         raise InputError(f"{where}: malformed TOML: {exc}{hint}") from None
-    except RecursionError:         # tomllib parses nested arrays and inline tables recursively
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
         doc = None
     if doc is None or _depth(doc) > MAX_NESTING:
-        raise InputError(f"{where}: arrays or tables nested more than {MAX_NESTING} levels deep "
-                         f"(a scenario nests a few)")
+        raise InputError(
+            f"{where}: arrays or tables nested more than {MAX_NESTING} levels deep (a scenario nests a few)"
+        )
     if not doc:
-        raise InputError(f"{where}: only comments and blank lines (expected a TOML scenario, "
-                         f"e.g. kind = \"simulate\" and its tables)")
+        raise InputError(
+            f"{where}: only comments and blank lines (expected a TOML scenario, "
+            f'e.g. kind = "simulate" and its tables)'
+        )
     return doc
 
 
-def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[str] | None = None,
-                  *, expect: str | Iterable[str] | None = None,
-                  tables: Mapping[str, Iterable[str]] | None = None,
-                  origin: str | Path | None = None) -> Scenario:
+def load_scenario(
+    source: str | Path | Mapping[str, Any],
+    overrides: Iterable[str] | None = None,
+    *,
+    expect: str | Iterable[str] | None = None,
+    tables: Mapping[str, Iterable[str]] | None = None,
+    origin: str | Path | None = None,
+) -> Scenario:
     """Load a scenario from a path or a dict and apply ``--set`` overrides.
 
     ``expect``: the kind(s) the caller runs. ``tables``: the kind-specific tables the caller
@@ -275,8 +317,10 @@ def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[st
     if expect is not None:
         kinds = (expect,) if isinstance(expect, str) else tuple(expect)
         if kind not in kinds:
-            raise InputError(f"{where}: kind = {kind!r} cannot be used here, expected "
-                             f"{' or '.join(repr(k) for k in kinds)}")
+            raise InputError(
+                f"{where}: kind = {kind!r} cannot be used here, expected "
+                f"{' or '.join(repr(k) for k in kinds)}"
+            )
     allowed_top = set(_TOP_KEYS) | set(tables or {})
     check_keys(doc, allowed_top, where)
     desc = doc.get("description", "")
@@ -288,24 +332,26 @@ def load_scenario(source: str | Path | Mapping[str, Any], overrides: Iterable[st
     params = _preset(pname)
     raw_params = doc.get("params", {})
     if not isinstance(raw_params, Mapping):
-        raise InputError(f"{where} [params]: expected a table of sections ([params.jetpack] "
-                         f"m_dry = 90, ...), got {raw_params!r}")
+        raise InputError(
+            f"{where} [params]: expected a table of sections ([params.jetpack] "
+            f"m_dry = 90, ...), got {raw_params!r}"
+        )
     params = params.override(raw_params, name=pname)
     if overrides:
         try:
             params = params.override(list(overrides), name=pname)
-        except ParameterError as exc:   # typed on the command line, not in the file: say so
+        except ParameterError as exc:  # typed on the command line, not in the file: say so
             raise ParameterError(_on_command_line(str(exc))) from None
     kind_tables = {k: doc[k] for k in (tables or {}) if k in doc}
     for k, keys in (tables or {}).items():
         if k in doc:
             if not isinstance(doc[k], Mapping):
-                raise InputError(f"{where} [{k}]: expected a table ([{k}] and its keys), got "
-                                 f"{k} = {doc[k]!r}")
+                raise InputError(
+                    f"{where} [{k}]: expected a table ([{k}] and its keys), got {k} = {doc[k]!r}"
+                )
             if keys is not None:
                 check_keys(doc[k], keys, f"{where} [{k}]")
-    return Scenario(path=path, kind=kind, description=desc, params=params, tables=kind_tables,
-                    raw=doc)
+    return Scenario(path=path, kind=kind, description=desc, params=params, tables=kind_tables, raw=doc)
 
 
 def _on_command_line(msg: str) -> str:
@@ -330,9 +376,11 @@ def bundled_dir() -> Path:
         root = importlib.resources.files(BUNDLED_PACKAGE)
     except ModuleNotFoundError:
         return Path(__file__).resolve().parent.parent / "scenarios"
-    if not isinstance(root, Path):   # e.g. a zipped install: the commands need real files
-        raise InputError(f"the bundled scenarios ({root}) are not in a folder; install jetocp "
-                         f"unpacked (pip install from its wheel or source tree)")
+    if not isinstance(root, Path):  # e.g. a zipped install: the commands need real files
+        raise InputError(
+            f"the bundled scenarios ({root}) are not in a folder; install jetocp "
+            f"unpacked (pip install from its wheel or source tree)"
+        )
     return root
 
 
@@ -346,7 +394,7 @@ def bundled_scenario(name: str) -> Path | None:
     folder in it ('scenarios/x.toml') is a path, not a bundled name."""
     if not name or "/" in name or "\\" in name:
         return None
-    stem = name[:-len(".toml")] if name.endswith(".toml") else name
+    stem = name[: -len(".toml")] if name.endswith(".toml") else name
     if not stem or "." in stem:
         return None
     p = bundled_dir() / f"{stem}.toml"
@@ -357,14 +405,16 @@ def _not_found(name: str, looked: str) -> str:
     """'not found (...)' for ``name``, saying where it ``looked`` and naming the bundled
     scenarios close to it."""
     base = Path(name).name
-    stem = base[:-len(".toml")] if base.endswith(".toml") else base
+    stem = base[: -len(".toml")] if base.endswith(".toml") else base
     names = [p.stem for p in bundled_scenarios()]
-    if stem in names:   # typed as a path ('scenarios/x.toml') where there is no such file
+    if stem in names:  # typed as a path ('scenarios/x.toml') where there is no such file
         return f"not found ({looked}; the bundled scenario of that name is run as '{stem}')"
     near = difflib.get_close_matches(stem, names, n=3, cutoff=0.6)
     if near:
-        return (f"not found ({looked}, nor a bundled scenario); did you mean "
-                f"{' or '.join(repr(n) for n in near)}?")
+        return (
+            f"not found ({looked}, nor a bundled scenario); did you mean "
+            f"{' or '.join(repr(n) for n in near)}?"
+        )
     return f"not found ({looked}, nor a bundled scenario: see `jetocp list`)"
 
 
@@ -375,20 +425,23 @@ def find_scenario(name: str | Path) -> Path:
     or a name that is neither is an InputError naming close bundled names."""
     text = str(name)
     if not text.strip():
-        raise InputError("scenario '': empty; give a scenario file or the name of a bundled "
-                         "scenario (see `jetocp list`)")
-    given = existing_input(text)      # standard input, pipes and unreadable files included
+        raise InputError(
+            "scenario '': empty; give a scenario file or the name of a bundled scenario (see `jetocp list`)"
+        )
+    given = existing_input(text)  # standard input, pipes and unreadable files included
     if given is not None and not _is_dir(given):
         return given
     found = bundled_scenario(text)
     if found is not None:
         return found
     if given is not None:
-        raise InputError(f"scenario file '{text}': is a directory, expected a scenario TOML "
-                         f"file or the name of a bundled scenario")
+        raise InputError(
+            f"scenario file '{text}': is a directory, expected a scenario TOML "
+            f"file or the name of a bundled scenario"
+        )
     try:
         Path(text).stat()
-    except NotADirectoryError:         # a path through a file: load_toml says it cannot be read
+    except NotADirectoryError:  # a path through a file: load_toml says it cannot be read
         return Path(text)
     except OSError:
         pass
@@ -398,7 +451,7 @@ def find_scenario(name: str | Path) -> Path:
 def _is_dir(p: Path) -> bool:
     try:
         return p.is_dir()
-    except OSError:                    # not to be looked at: load_toml names the reason
+    except OSError:  # not to be looked at: load_toml names the reason
         return False
 
 
@@ -414,14 +467,16 @@ def resolve_reference(name: str, referrer: Path | None, where: str) -> Path:
     if found is not None:
         return found
     if near.is_dir():
-        raise InputError(f"{where} = '{name}': '{near}' is a directory, expected a scenario "
-                         f"TOML file or the name of a bundled scenario")
+        raise InputError(
+            f"{where} = '{name}': '{near}' is a directory, expected a scenario "
+            f"TOML file or the name of a bundled scenario"
+        )
     raise InputError(f"{where} = '{name}': {_not_found(name, f'no file {str(near)!r}')}")
 
 
-def split_overrides(items: Iterable[str] | None, tables: Iterable[str],
-                    own_keys: Mapping[str, Iterable[str]] | None = None
-                    ) -> tuple[list[str], list[tuple[str, Any]]]:
+def split_overrides(
+    items: Iterable[str] | None, tables: Iterable[str], own_keys: Mapping[str, Iterable[str]] | None = None
+) -> tuple[list[str], list[tuple[str, Any]]]:
     """Split ``--set KEY=VALUE`` items into parameter items and edits of the scenario document.
 
     An item edits the document when its key is ``preset`` or starts with one of the scenario's
@@ -431,6 +486,7 @@ def split_overrides(items: Iterable[str] | None, tables: Iterable[str],
     unless ``field`` is one of the table's ``own_keys`` or the key goes deeper.
     Returns (parameter items as 'key=value', [(dotted key, parsed value)])."""
     from .params import SECTIONS, parse_value
+
     tables, own = set(tables), {k: set(v) for k, v in (own_keys or {}).items()}
     params: list[str] = []
     edits: list[tuple[str, Any]] = []
@@ -440,9 +496,11 @@ def split_overrides(items: Iterable[str] | None, tables: Iterable[str],
         k, v = (x.strip() for x in item.split("=", 1))
         parts = k.split(".")
         if k.startswith("params."):
-            params.append(f"{k[len('params.'):]}={v}")
-        elif k == "preset" or (parts[0] in tables and not (
-                parts[0] in SECTIONS and len(parts) == 2 and parts[1] not in own.get(parts[0], ()))):
+            params.append(f"{k[len('params.') :]}={v}")
+        elif k == "preset" or (
+            parts[0] in tables
+            and not (parts[0] in SECTIONS and len(parts) == 2 and parts[1] not in own.get(parts[0], ()))
+        ):
             edits.append((k, parse_value(v)))
         else:
             params.append(f"{k}={v}")
@@ -457,5 +515,5 @@ def set_path(doc: dict[str, Any], key: str, value: Any) -> None:
     for i, part in enumerate(parts[:-1]):
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
-            raise InputError(f"--set {key}: '{'.'.join(parts[:i + 1])}' is not a table")
+            raise InputError(f"--set {key}: '{'.'.join(parts[: i + 1])}' is not a table")
     node[parts[-1]] = value

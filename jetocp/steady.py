@@ -4,6 +4,7 @@ Newton rootfinder on the model right-hand sides, so each checks the other. Trim 
 Closed forms use only the primitive model Functions (areas, mass, drag) for their inputs; the
 equilibria use the full right-hand sides. Every function takes a :class:`Parameters`.
 """
+
 from __future__ import annotations
 
 import math
@@ -18,10 +19,22 @@ from .models import INPUT_NAMES, STATE_NAMES, hydraulic_signals, models
 from .params import Parameters
 
 __all__ = [
-    "hover_mdot", "takeoff_mdot", "altitude_from_flow", "first_order_climb", "hover_point",
-    "cruise_point", "cruise_from_alpha", "cruise_from_inputs", "auv_cruise",
-    "equilibrium_hover", "equilibrium_cruise",
-    "equilibrium_auv", "no_drag_acceleration", "linearise", "trim_hover", "trim_cruise",
+    "hover_mdot",
+    "takeoff_mdot",
+    "altitude_from_flow",
+    "first_order_climb",
+    "hover_point",
+    "cruise_point",
+    "cruise_from_alpha",
+    "cruise_from_inputs",
+    "auv_cruise",
+    "equilibrium_hover",
+    "equilibrium_cruise",
+    "equilibrium_auv",
+    "no_drag_acceleration",
+    "linearise",
+    "trim_hover",
+    "trim_cruise",
     "StateSpace",
 ]
 
@@ -60,7 +73,7 @@ def altitude_from_flow(params: Parameters, mdot: float) -> float:
     """Hover altitude of a constant flow [m], Eq 3.17; negative means the flow cannot lift off."""
     A1, A_T, _, _, rho = _prims(params, 0.0)
     g, j = params.env.g, params.jetpack
-    return (mdot ** 2 - rho * g * A_T * j.m_dry) / (j.kappa * rho ** 2 * g * A1 * A_T)
+    return (mdot**2 - rho * g * A_T * j.m_dry) / (j.kappa * rho**2 * g * A1 * A_T)
 
 
 def first_order_climb(params: Parameters, mdot: float, t: float) -> tuple[float, float]:
@@ -70,7 +83,7 @@ def first_order_climb(params: Parameters, mdot: float, t: float) -> tuple[float,
     """
     A1, A_T, _, _, rho = _prims(params, 0.0)
     g, j = params.env.g, params.jetpack
-    vz = (mdot ** 2 - rho * A_T * j.m_dry * g) / (rho * A_T * (mdot + j.kappa * rho * A1 * g * t))
+    vz = (mdot**2 - rho * A_T * j.m_dry * g) / (rho * A_T * (mdot + j.kappa * rho * A1 * g * t))
     return vz, vz * t
 
 
@@ -97,11 +110,11 @@ def cruise_from_speed(params: Parameters, z: float, v: float) -> tuple[float, fl
         mdot = _positive_quadratic_root(1 / rA, -abs(v), -FT)
         return mdot, math.atan2(D, W)
     # ṁ vj e − ṁ v = (D, W):  (ṁ²/ρA)² = W² + (D + ṁ v)²
-    roots = np.roots([1 / rA ** 2, 0.0, -v * v, -2 * D * v, -(D * D + W * W)])
+    roots = np.roots([1 / rA**2, 0.0, -v * v, -2 * D * v, -(D * D + W * W)])
     mdot = max(r.real for r in roots if abs(r.imag) < 1e-9 * max(1.0, abs(r)) and r.real > 0)
     for _ in range(3):  # polish the companion-matrix root to machine precision
-        fval = mdot ** 4 / rA ** 2 - (D + mdot * v) ** 2 - W * W
-        mdot -= fval / (4 * mdot ** 3 / rA ** 2 - 2 * v * (D + mdot * v))
+        fval = mdot**4 / rA**2 - (D + mdot * v) ** 2 - W * W
+        mdot -= fval / (4 * mdot**3 / rA**2 - 2 * v * (D + mdot * v))
     return mdot, math.atan2(D + mdot * v, W)
 
 
@@ -110,8 +123,10 @@ def cruise_from_alpha(params: Parameters, z: float, alpha: float) -> tuple[float
     z = _check_altitude(z)
     _, A_T, m, k, rho = _prims(params, z)
     if k <= 0:
-        raise InputError("no steady cruise without drag (env.rho_air or the drag areas are 0): "
-                         "the pack accelerates at g tan(alpha), Eq 3.89")
+        raise InputError(
+            "no steady cruise without drag (env.rho_air or the drag areas are 0): "
+            "the pack accelerates at g tan(alpha), Eq 3.89"
+        )
     W, rA = m * params.env.g, rho * A_T
     if params.model.ram_drag == "speed":
         v = math.sqrt(W * math.tan(alpha) / k)
@@ -126,8 +141,10 @@ def cruise_from_inputs(params: Parameters, mdot: float, alpha: float) -> tuple[f
     gives z through Eq 3.7. For the dissertation's 'speed' ram drag and a drag area that does not
     depend on z ('human' or 'hose_average_frozen')."""
     if params.model.ram_drag != "speed" or params.model.drag == "hose_average":
-        raise InputError("cruise_from_inputs needs model.ram_drag = 'speed' and a drag area "
-                         "independent of altitude (model.drag 'human' or 'hose_average_frozen')")
+        raise InputError(
+            "cruise_from_inputs needs model.ram_drag = 'speed' and a drag area "
+            "independent of altitude (model.drag 'human' or 'hose_average_frozen')"
+        )
     _, A_T, m0, k, rho = _prims(params, 0.0)
     if k <= 0:
         raise InputError("no steady cruise without drag (env.rho_air or the drag areas are 0)")
@@ -135,12 +152,11 @@ def cruise_from_inputs(params: Parameters, mdot: float, alpha: float) -> tuple[f
     s, c = math.sin(alpha), math.cos(alpha)
     v = _positive_quadratic_root(k, mdot * s, -mdot * vj * s)
     m = mdot * (vj - v) * c / params.env.g
-    dm_dz = _f(models(params).mass(1.0, params.vector())) - m0       # κ ρ A1, Eq 3.7
+    dm_dz = _f(models(params).mass(1.0, params.vector())) - m0  # κ ρ A1, Eq 3.7
     return v, (m - m0) / dm_dz
 
 
-def auv_cruise(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.0
-               ) -> dict[str, float]:
+def auv_cruise(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.0) -> dict[str, float]:
     """AUV trim at a constant velocity: propeller flow, deviation angles and thrust,
     Eq 4.13, 4.34, 4.56-4.58 (generalised to the chosen propeller form and drag sign)."""
     a, rho, g = params.auv, params.env.rho, params.env.g
@@ -162,13 +178,22 @@ def auv_cruise(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.
         v_in, gain = v_x * e[0] + v_y * e[1] + v_z * e[2], 2.0
     mdot_p = _positive_quadratic_root(gain / (rho * a.A_p), -gain * v_in, -F)
     v_ax = v_x * e[0] + v_y * e[1] + v_z * e[2]
-    return dict(mdot_p_kg_s=mdot_p, delta_r_rad=dr, delta_d_rad=dd, thrust_N=F,
-                thrust_x_N=Fx, thrust_y_N=Fy, thrust_z_N=Fz, buoyancy_N=rho * g * a.V_B,
-                weight_N=a.m * g, propeller_power_W=F * v_ax, motor_power_W=F * v_ax / a.eta)
+    return dict(
+        mdot_p_kg_s=mdot_p,
+        delta_r_rad=dr,
+        delta_d_rad=dd,
+        thrust_N=F,
+        thrust_x_N=Fx,
+        thrust_y_N=Fy,
+        thrust_z_N=Fz,
+        buoyancy_N=rho * g * a.V_B,
+        weight_N=a.m * g,
+        propeller_power_W=F * v_ax,
+        motor_power_W=F * v_ax / a.eta,
+    )
 
 
-def _operating_point(params: Parameters, z: float, v: float, mdot: float, alpha: float
-                     ) -> dict[str, Any]:
+def _operating_point(params: Parameters, z: float, v: float, mdot: float, alpha: float) -> dict[str, Any]:
     M, p = models(params), params.vector()
     m = _f(M.mass(z, p))
     g = params.env.g
@@ -177,56 +202,78 @@ def _operating_point(params: Parameters, z: float, v: float, mdot: float, alpha:
     F0, vjT = (_f(x) for x in M.thrust(mdot, 0.0, p))
     D = _f(M.drag(v, z, p)[0])
     FT = F0 if v == 0 else math.hypot(m * g, D)
-    water = m - _f(M.mass(0.0, p))                      # the hose water of Eq 3.7
+    water = m - _f(M.mass(0.0, p))  # the hose water of Eq 3.7
     return {
-        "altitude_m": z, "speed_m_s": v, "alpha_rad": alpha, "alpha_deg": math.degrees(alpha),
-        "mass_flow_kg_s": mdot, "thrust_jet_velocity_m_s": vjT, "thrust_N": FT, "drag_N": D,
-        "total_mass_kg": m, "weight_N": m * g, "hose_water_mass_kg": water,
+        "altitude_m": z,
+        "speed_m_s": v,
+        "alpha_rad": alpha,
+        "alpha_deg": math.degrees(alpha),
+        "mass_flow_kg_s": mdot,
+        "thrust_jet_velocity_m_s": vjT,
+        "thrust_N": FT,
+        "drag_N": D,
+        "total_mass_kg": m,
+        "weight_N": m * g,
+        "hose_water_mass_kg": water,
         "weight_ratio": (m / water) if water > 0 else math.inf,
         "thrust_to_dry_weight": FT / (params.jetpack.m_dry * g),
         **hydraulic_signals(h),
     }
 
 
-def _finite_point(params: Parameters, z: float, v: float, mdot: float, alpha: float
-                  ) -> dict[str, Any]:
+def _finite_point(params: Parameters, z: float, v: float, mdot: float, alpha: float) -> dict[str, Any]:
     """The operating point, or an InputError when it overflows (absurd altitude, speed or size):
     never a silent inf/NaN. (The weight ratio is legitimately +inf at z = 0.)"""
     try:
         op = _operating_point(params, z, v, mdot, alpha)
     except (ZeroDivisionError, OverflowError):
         op = {"mass_flow_kg_s": math.nan}
-    bad = [k for k, x in op.items() if isinstance(x, float) and not math.isfinite(x)
-           and not (k == "weight_ratio" and z == 0)]
+    bad = [
+        k
+        for k, x in op.items()
+        if isinstance(x, float) and not math.isfinite(x) and not (k == "weight_ratio" and z == 0)
+    ]
     if bad:
-        raise InputError(f"altitude = {z:g} m, speed = {v:g} m/s, D1 = {params.jetpack.D1:g} m, "
-                         f"D2 = {params.jetpack.D2:g} m: the operating point is not finite "
-                         f"({bad[0]}); expected physically sized inputs")
+        raise InputError(
+            f"altitude = {z:g} m, speed = {v:g} m/s, D1 = {params.jetpack.D1:g} m, "
+            f"D2 = {params.jetpack.D2:g} m: the operating point is not finite "
+            f"({bad[0]}); expected physically sized inputs"
+        )
     op.update(_actuator_limits(params, z, mdot, alpha))
     op.update(_sizing_conditions(op))
     return op
 
 
-def _actuator_limits(params: Parameters, z: float, mdot: float, alpha: float
-                     ) -> dict[str, Any]:
+def _actuator_limits(params: Parameters, z: float, mdot: float, alpha: float) -> dict[str, Any]:
     """The point exists physically but this system may not reach it: the pump's flow, the
     hose's length, the nozzle's angle. ``within_actuator_limits`` (and ``within_limits``, the
     same verdict) with the conditions checked and failed; ``notes`` say why, in words."""
     h, j = params.hydraulics, params.jetpack
     checks = [
-        (f"mass flow <= hydraulics.mdot_max = {h.mdot_max:g} kg/s", mdot <= h.mdot_max,
-         f"needs {mdot:.1f} kg/s > hydraulics.mdot_max = {h.mdot_max:g} kg/s: beyond the pump"),
-        (f"altitude <= hose length hydraulics.L = {h.L:g} m", z <= h.L,
-         f"altitude {z:g} m > hose length hydraulics.L = {h.L:g} m: the hose cannot reach"),
-        (f"thrust angle |alpha| <= jetpack.alpha_max = {math.degrees(j.alpha_max):g} deg",
-         abs(alpha) <= j.alpha_max,
-         f"thrust angle {math.degrees(alpha):.2f} deg > jetpack.alpha_max = "
-         f"{math.degrees(j.alpha_max):g} deg: beyond the nozzle"),
+        (
+            f"mass flow <= hydraulics.mdot_max = {h.mdot_max:g} kg/s",
+            mdot <= h.mdot_max,
+            f"needs {mdot:.1f} kg/s > hydraulics.mdot_max = {h.mdot_max:g} kg/s: beyond the pump",
+        ),
+        (
+            f"altitude <= hose length hydraulics.L = {h.L:g} m",
+            z <= h.L,
+            f"altitude {z:g} m > hose length hydraulics.L = {h.L:g} m: the hose cannot reach",
+        ),
+        (
+            f"thrust angle |alpha| <= jetpack.alpha_max = {math.degrees(j.alpha_max):g} deg",
+            abs(alpha) <= j.alpha_max,
+            f"thrust angle {math.degrees(alpha):.2f} deg > jetpack.alpha_max = "
+            f"{math.degrees(j.alpha_max):g} deg: beyond the nozzle",
+        ),
     ]
     failed = [name for name, ok, _ in checks if not ok]
-    return {"within_actuator_limits": not failed, "within_limits": not failed,
-            "actuator_limits": {"checked": [c[0] for c in checks], "failed": failed},
-            "notes": [why for _, ok, why in checks if not ok]}
+    return {
+        "within_actuator_limits": not failed,
+        "within_limits": not failed,
+        "actuator_limits": {"checked": [c[0] for c in checks], "failed": failed},
+        "notes": [why for _, ok, why in checks if not ok],
+    }
 
 
 def _sizing_conditions(op: dict[str, Any]) -> dict[str, Any]:
@@ -235,16 +282,18 @@ def _sizing_conditions(op: dict[str, Any]) -> dict[str, Any]:
     sweep judges a grid point: ``meets_sizing_conditions`` with the conditions checked and
     failed. Design guidelines, not limits of the pack: a miss is reported, not a warning."""
     from .sizing import CHAPTER5, FEASIBLE_TOL
+
     checked = [f"{c.label()} ({c.ref})" for c in CHAPTER5]
-    failed = [lab for c, lab in zip(CHAPTER5, checked)
-              if max(c.margins(op[c.quantity])) > FEASIBLE_TOL]
-    return {"meets_sizing_conditions": not failed,
-            "sizing_conditions": {"checked": checked, "failed": failed}}
+    failed = [lab for c, lab in zip(CHAPTER5, checked) if max(c.margins(op[c.quantity])) > FEASIBLE_TOL]
+    return {
+        "meets_sizing_conditions": not failed,
+        "sizing_conditions": {"checked": checked, "failed": failed},
+    }
 
 
 def hover_point(params: Parameters, z: float) -> dict[str, Any]:
     """The hover operating point at altitude z [m]: flows, velocities, forces, hydraulics."""
-    z = _check_altitude(z) + 0.0          # -0.0 -> 0.0
+    z = _check_altitude(z) + 0.0  # -0.0 -> 0.0
     return _finite_point(params, z, 0.0, hover_mdot(params, z), 0.0)
 
 
@@ -259,10 +308,12 @@ def cruise_point(params: Parameters, z: float, v: float, dim: int = 2) -> dict[s
     a_max = params.jetpack.alpha_max
     if not math.isfinite(mdot) or alpha > a_max:
         _, v_max = cruise_from_alpha(params, z, a_max)
-        raise InputError(f"speed = {v:g} m/s: level flight at {z:g} m needs a thrust angle of "
-                         f"{math.degrees(alpha):.1f} deg > jetpack.alpha_max = "
-                         f"{math.degrees(a_max):.4g} deg; the fastest level flight there is "
-                         f"{v_max:.2f} m/s")
+        raise InputError(
+            f"speed = {v:g} m/s: level flight at {z:g} m needs a thrust angle of "
+            f"{math.degrees(alpha):.1f} deg > jetpack.alpha_max = "
+            f"{math.degrees(a_max):.4g} deg; the fastest level flight there is "
+            f"{v_max:.2f} m/s"
+        )
     op = _finite_point(params, _check_altitude(z), float(v), mdot, alpha)
     if dim == 3:
         psi = params.jetpack.psi
@@ -273,16 +324,15 @@ def cruise_point(params: Parameters, z: float, v: float, dim: int = 2) -> dict[s
 # --- symbolic equilibria (Newton on the model RHS) --------------------------------------------
 def _newton(residual: ca.SX, unknowns: ca.SX, guess: list[float], what: str) -> np.ndarray:
     F = ca.Function("residual", [unknowns], [residual])
-    rf = ca.rootfinder("equilibrium", "newton", F, {"abstol": 1e-13, "max_iter": 100,
-                                                    "error_on_fail": False})
+    rf = ca.rootfinder("equilibrium", "newton", F, {"abstol": 1e-13, "max_iter": 100, "error_on_fail": False})
     sol = np.array(rf(ca.DM(guess))).reshape(-1)
     res = np.abs(np.array(F(sol)).reshape(-1))
     if not np.all(np.isfinite(sol)) or res.max() > 1e-8:
         # plain Newton overshoots on the trigonometric AUV trims far from the guess; KINSOL's
         # line search brings it in
-        rf = ca.rootfinder("equilibrium_ls", "kinsol", F, {"strategy": "linesearch",
-                                                           "abstol": 1e-13,
-                                                           "error_on_fail": False})
+        rf = ca.rootfinder(
+            "equilibrium_ls", "kinsol", F, {"strategy": "linesearch", "abstol": 1e-13, "error_on_fail": False}
+        )
         sol = np.array(rf(ca.DM(guess))).reshape(-1)
         res = np.abs(np.array(F(sol)).reshape(-1))
     if not np.all(np.isfinite(sol)) or res.max() > 1e-8:
@@ -303,8 +353,9 @@ def equilibrium_hover(params: Parameters, z: float, dim: int = 1) -> float:
     return float(_newton(res, mdot, [40.0], f"hover equilibrium at z = {z} m")[0])
 
 
-def equilibrium_cruise(params: Parameters, z: float, v: float, dim: int = 2,
-                       guess: tuple[float, float] | None = None) -> tuple[float, float]:
+def equilibrium_cruise(
+    params: Parameters, z: float, v: float, dim: int = 2, guess: tuple[float, float] | None = None
+) -> tuple[float, float]:
     """(ṁ, α) solving the free-flight RHS = 0 in level flight at speed v (dim 2 or 3).
     ``guess`` (ṁ, α) starts Newton; by default 1.2× the hover flow and 0.1 rad."""
     M, p = models(params), params.vector()
@@ -314,22 +365,27 @@ def equilibrium_cruise(params: Parameters, z: float, v: float, dim: int = 2,
         acc = f(ca.DM([0, z, v, 0]), ca.vertcat(w[0], w[1]), p)[0][2:4]
     else:
         psi = params.jetpack.psi
-        xdot = f(ca.DM([0, 0, z, v * math.cos(psi), v * math.sin(psi), 0]),
-                 ca.vertcat(w[0], w[1], psi), p)[0]
+        xdot = f(ca.DM([0, 0, z, v * math.cos(psi), v * math.sin(psi), 0]), ca.vertcat(w[0], w[1], psi), p)[0]
         acc = ca.vertcat(xdot[3] * math.cos(psi) + xdot[4] * math.sin(psi), xdot[5])
     start = list(guess) if guess else [1.2 * hover_mdot(params, z), 0.1]
     sol = _newton(acc, w, start, f"cruise equilibrium at {v} m/s")
     return float(sol[0]), float(sol[1])
 
 
-def equilibrium_auv(params: Parameters, v_x: float, v_y: float = 0.0, v_z: float = 0.0,
-                    guess: tuple[float, float, float] | None = None
-                    ) -> tuple[float, float, float]:
+def equilibrium_auv(
+    params: Parameters,
+    v_x: float,
+    v_y: float = 0.0,
+    v_z: float = 0.0,
+    guess: tuple[float, float, float] | None = None,
+) -> tuple[float, float, float]:
     """(ṁ_p, δr, δd) solving the AUV 3D RHS = 0 at a constant velocity (Newton from ``guess``)."""
     M, p = models(params), params.vector()
     w = ca.SX.sym("w", 3)
     acc = M.auv_3d(ca.DM([0, 0, 0, v_x, v_y, v_z]), w, p)[0][3:6]
-    sol = _newton(acc, w, list(guess) if guess else [200.0, 0.0, 0.0], f"AUV equilibrium at ({v_x}, {v_y}, {v_z}) m/s")
+    sol = _newton(
+        acc, w, list(guess) if guess else [200.0, 0.0, 0.0], f"AUV equilibrium at ({v_x}, {v_y}, {v_z}) m/s"
+    )
     return float(sol[0]), float(sol[1]), float(sol[2])
 
 
@@ -357,16 +413,23 @@ def linearise(params: Parameters, model: str, x0: Any, u0: Any) -> StateSpace:
     """Jacobians of a model RHS ('jetpack_1d', ..., 'auv_3d') at (x0, u0); outputs = states."""
     M, p = models(params), params.vector()
     base = model.removesuffix("_free")
-    f = M.dynamics(model if model.endswith("_free") or not base.startswith("jetpack")
-                   else model + "_free")
+    f = M.dynamics(model if model.endswith("_free") or not base.startswith("jetpack") else model + "_free")
     nx, nu = len(STATE_NAMES[base]), len(INPUT_NAMES[base])
     x, u = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
     xdot = f(x, u, p)[0]
     J = ca.Function("J", [x, u], [ca.jacobian(xdot, x), ca.jacobian(xdot, u)])
     A, B = (np.array(m) for m in J(ca.DM(x0), ca.DM(u0)))
-    return StateSpace(A=A, B=B, C=np.eye(nx), D=np.zeros((nx, nu)), states=STATE_NAMES[base],
-                      inputs=INPUT_NAMES[base], outputs=list(STATE_NAMES[base]),
-                      x0=np.asarray(x0, float), u0=np.asarray(u0, float))
+    return StateSpace(
+        A=A,
+        B=B,
+        C=np.eye(nx),
+        D=np.zeros((nx, nu)),
+        states=STATE_NAMES[base],
+        inputs=INPUT_NAMES[base],
+        outputs=list(STATE_NAMES[base]),
+        x0=np.asarray(x0, float),
+        u0=np.asarray(u0, float),
+    )
 
 
 def trim_hover(params: Parameters, z: float, dim: int = 1) -> StateSpace:
@@ -387,5 +450,6 @@ def trim_cruise(params: Parameters, z: float, v: float, dim: int = 2) -> StateSp
     if dim == 2:
         return linearise(params, "jetpack_2d", [0, z, v, 0], [mdot, alpha])
     psi = params.jetpack.psi
-    return linearise(params, "jetpack_3d", [0, 0, z, v * math.cos(psi), v * math.sin(psi), 0],
-                     [mdot, alpha, psi])
+    return linearise(
+        params, "jetpack_3d", [0, 0, z, v * math.cos(psi), v * math.sin(psi), 0], [mdot, alpha, psi]
+    )

@@ -9,12 +9,13 @@ decay (600 s at rtol 1e-11), with :mod:`jetocp.steady` at 1e-6.
 Status: ``pass`` within tolerance; ``explained`` outside it with a reason; ``FAIL`` outside it
 unexplained (``jetocp validate`` then exits 1).
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -44,8 +45,8 @@ class Check:
     note: str = ""
     explained: bool = False
     abs_tol: float = 0.0
-    kind: str = "rel"          # 'rel' | 'le'
-    steady: bool = False        # evaluated on the long (steady-state) run
+    kind: str = "rel"  # 'rel' | 'le'
+    steady: bool = False  # evaluated on the long (steady-state) run
 
 
 @dataclass
@@ -116,6 +117,7 @@ def _cruise(z: float, v: float, what: str) -> Callable[[Parameters], float]:
     def f(p: Parameters) -> float:
         mdot, alpha = steady.cruise_from_speed(p, z, v)
         return mdot if what == "mdot" else math.degrees(alpha)
+
     return f
 
 
@@ -127,41 +129,51 @@ def _alpha_fixed(z: float, alpha_deg: float, what: str) -> Callable[[Parameters]
     def f(p: Parameters) -> float:
         mdot, v = steady.cruise_from_alpha(p, z, math.radians(alpha_deg))
         return mdot if what == "mdot" else v
+
     return f
 
 
-def _auv(v_xy: float, v_y: float | None, what: str, psi_deg: float | None = None,
-         z0: float = -1.0, I3: float = 1.0) -> Callable[[Parameters], float]:
+def _auv(
+    v_xy: float, v_y: float | None, what: str, psi_deg: float | None = None, z0: float = -1.0, I3: float = 1.0
+) -> Callable[[Parameters], float]:
     """AUV trim (Eq 4.13, 4.34, 4.56-4.58); depth from the vertical PID's structure:
     delta_d = P e + I ∫e with e = -v_z gives delta_d = -I (z - z0) at rest, so z = z0 - delta_d/I."""
+
     def f(p: Parameters) -> float:
         if psi_deg is not None:
             vx, vy = v_xy * math.cos(math.radians(psi_deg)), v_xy * math.sin(math.radians(psi_deg))
         else:
             vy = float(v_y)
-            vx = math.sqrt(v_xy ** 2 - vy ** 2)
+            vx = math.sqrt(v_xy**2 - vy**2)
         c = steady.auv_cruise(p, vx, vy, 0.0)
         if what == "z":
             return z0 - c["delta_d_rad"] / I3
         if what == "delta_r_deg":
             return math.degrees(c["delta_r_rad"])
         return c[what]
+
     return f
 
 
 def _saturated_cruise(mdot: float, alpha_deg: float, what: str) -> Callable[[Parameters], float]:
     """Run 5's steady state with both actuators saturated (steady.cruise_from_inputs)."""
+
     def f(p: Parameters) -> float:
         v, z = steady.cruise_from_inputs(p, mdot, math.radians(alpha_deg))
         return v if what == "v" else z
+
     return f
 
 
 PLOT = "read off the dissertation's plot"
-KICK = ("the printed gains with Simulink's zero initial states give mdot(0) = 10 (P + D N) = "
-        "34 470 kg/s, saturated at 116 kg/s, so the pack lifts off at t = 0; the figure's values "
-        "cannot come from these gains (the Simulink files are not public)")
+KICK = (
+    "the printed gains with Simulink's zero initial states give mdot(0) = 10 (P + D N) = "
+    "34 470 kg/s, saturated at 116 kg/s, so the pack lifts off at t = 0; the figure's values "
+    "cannot come from these gains (the Simulink files are not public)"
+)
 
+# A data table, one row per check, aligned by hand: the formatter leaves it as written.
+# fmt: off
 CHECKS: list[Check] = [
     # ---- Run 1: Model 1, open loop (Fig 6.3-6.4, Sec 6.2.2) --------------------------------
     Check("model1_open_loop_1d", "peak altitude [m]", "Fig 6.3a", 16.0, vmax("z_m")),
@@ -377,8 +389,8 @@ _ST = dict(tol=_SS, steady=True)
 for _sc in ("model2_pid_altitude_1d", "model2_pid_altitude_1d_working",
             "model2_pid_altitude_1d_default", "combined_hover"):
     CHECKS += [
-        Check(_sc, "steady mass flow = hover flow Eq 3.16 [kg/s]", "closed form", _hover(10, "mass_flow_kg_s"),
-              final("mdot_kg_s"), **_ST),
+        Check(_sc, "steady mass flow = hover flow Eq 3.16 [kg/s]", "closed form",
+              _hover(10, "mass_flow_kg_s"), final("mdot_kg_s"), **_ST),
         Check(_sc, "steady thrust = weight m(10) g [N]", "closed form", _hover(10, "weight_N"),
               final("thrust_N"), **_ST),
         Check(_sc, "steady pump power Eq 3.36 [W]", "closed form", _hover(10, "pump_power_W"),
@@ -447,18 +459,20 @@ for _sc in ("combined_tracking", "combined_tracking_default"):
 STEADY_OVERRIDES = ["simulation.t_end=600", "simulation.dt=0.5", "simulation.rtol=1e-11",
                     "simulation.atol=1e-11"]
 
+# fmt: on
+
 
 def _scenario_path(name: str) -> Path:
     """The bundled scenario (never one in the working directory: validate checks the install)."""
     p = bundled_scenario(name)
     if p is None:
-        raise JetocpError(f"validate: the bundled scenario '{name}' is missing from "
-                         f"{bundled_dir()} (a broken install?)")
+        raise JetocpError(
+            f"validate: the bundled scenario '{name}' is missing from {bundled_dir()} (a broken install?)"
+        )
     return p
 
 
-def run_validation(only: list[str] | None = None,
-                   progress: Callable[[str], None] | None = None) -> list[Row]:
+def run_validation(only: list[str] | None = None, progress: Callable[[str], None] | None = None) -> list[Row]:
     """Run every scenario named in :data:`CHECKS` (transient and steady versions) and compare."""
     names = sorted({c.scenario for c in CHECKS})
     if only:
@@ -506,26 +520,40 @@ def _fmt(v: float) -> str:
 
 def format_table(rows: list[Row], notes: bool = True) -> str:
     """A plain-text table: scenario, quantity, source, expected, jetocp, diff, tol, status, note."""
-    head = ["scenario", "quantity", "source", "dissertation / closed form", "jetocp", "rel diff",
-            "tol", "status"]
+    head = [
+        "scenario",
+        "quantity",
+        "source",
+        "dissertation / closed form",
+        "jetocp",
+        "rel diff",
+        "tol",
+        "status",
+    ]
     body = []
     for r in rows:
         c = r.check
-        tol = ("<=" if c.kind == "le" else
-               (f"{c.tol:.0e}" if c.tol < 1e-3 else f"{100 * c.tol:g} %")
-               + (f" | {c.abs_tol:g}" if c.abs_tol else ""))
-        rel = "n/a" if not math.isfinite(r.rel) else (f"{r.rel:+.2e}" if abs(r.rel) < 1e-3
-                                                      else f"{100 * r.rel:+.1f} %")
-        body.append([c.scenario, c.quantity, c.source, _fmt(r.expected), _fmt(r.value), rel, tol,
-                     r.status])
+        tol = (
+            "<="
+            if c.kind == "le"
+            else (f"{c.tol:.0e}" if c.tol < 1e-3 else f"{100 * c.tol:g} %")
+            + (f" | {c.abs_tol:g}" if c.abs_tol else "")
+        )
+        rel = (
+            "n/a"
+            if not math.isfinite(r.rel)
+            else (f"{r.rel:+.2e}" if abs(r.rel) < 1e-3 else f"{100 * r.rel:+.1f} %")
+        )
+        body.append([c.scenario, c.quantity, c.source, _fmt(r.expected), _fmt(r.value), rel, tol, r.status])
     w = [max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)]
-    lines = ["  ".join(h.ljust(w[i]) for i, h in enumerate(head)),
-             "  ".join("-" * x for x in w)]
+    lines = ["  ".join(h.ljust(w[i]) for i, h in enumerate(head)), "  ".join("-" * x for x in w)]
     for b, r in zip(body, rows):
         lines.append("  ".join(x.ljust(w[i]) for i, x in enumerate(b)))
         if notes and r.check.note and (r.status != "pass" or r.check.kind == "le"):
             lines.append(" " * 4 + "note: " + r.check.note)
     n = {s: sum(1 for r in rows if r.status == s) for s in ("pass", "explained", "FAIL")}
-    lines.append(f"\n{len(rows)} checks: {n['pass']} pass, {n['explained']} outside tolerance "
-                 f"with an explanation, {n['FAIL']} unexplained failures")
+    lines.append(
+        f"\n{len(rows)} checks: {n['pass']} pass, {n['explained']} outside tolerance "
+        f"with an explanation, {n['FAIL']} unexplained failures"
+    )
     return "\n".join(lines)

@@ -10,6 +10,7 @@ reach, long on the water, a reference not reached...), DIR/summary.json (statist
 the warnings by code) and DIR/histograms.png. The memory a batch needs is estimated before the
 sets are drawn; beyond a safe share of the available memory it is refused (exit 2).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,38 +30,53 @@ BATCH_KEYS = ["kind", "description", "scenario", "samples", "seed", "set", "vary
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("batch", help="one scenario over many parameter sets (Monte Carlo)",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("scenario", help="batch file (kind = 'batch') or simulate scenario: a path "
-                                    "or the name of a bundled one (see `jetocp list`)")
+    p = sub.add_parser(
+        "batch",
+        help="one scenario over many parameter sets (Monte Carlo)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "scenario",
+        help="batch file (kind = 'batch') or simulate scenario: a path "
+        "or the name of a bundled one (see `jetocp list`)",
+    )
     p.add_argument("--samples", type=int, default=None, help="number of samples (Monte Carlo)")
     p.add_argument("--seed", type=int, default=None, help="random seed")
-    p.add_argument("--vary", action="append", default=[], metavar="KEY=LOW:HIGH",
-                   help="vary KEY uniformly in [LOW, HIGH]; repeatable")
+    p.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="KEY=LOW:HIGH",
+        help="vary KEY uniformly in [LOW, HIGH]; repeatable",
+    )
     p.add_argument("--table", default=None, help="CSV of parameter sets (header = keys)")
     p.add_argument("--threads", type=int, default=2, help="threads of the mapped call")
-    p.add_argument("--out", default=None, help="output directory (default results/<name>): "
-                   "new, empty, or an earlier jetocp result (see jetocp --help)")
+    p.add_argument(
+        "--out",
+        default=None,
+        help="output directory (default results/<name>): "
+        "new, empty, or an earlier jetocp result (see jetocp --help)",
+    )
     add_set_option(p)
     p.set_defaults(func=run)
 
 
 def _draw(spec: Any, key: str, n: int, rng: np.random.Generator, where: str) -> np.ndarray:
     if not isinstance(spec, dict):
-        raise InputError(f"{where}.vary.\"{key}\": expected a table with dist = 'uniform' or "
-                         f"'normal'")
+        raise InputError(f"{where}.vary.\"{key}\": expected a table with dist = 'uniform' or 'normal'")
     dist = spec.get("dist", "uniform")
     if dist == "uniform":
-        check_keys(spec, ["dist", "low", "high"], f"{where}.vary.\"{key}\"")
+        check_keys(spec, ["dist", "low", "high"], f'{where}.vary."{key}"')
         lo, hi = _f(spec, "low", key, where), _f(spec, "high", key, where)
         if not lo < hi:
-            raise InputError(f"{where}.vary.\"{key}\": low must be < high")
+            raise InputError(f'{where}.vary."{key}": low must be < high')
         return rng.uniform(lo, hi, n)
     if dist == "normal":
-        check_keys(spec, ["dist", "mean", "std"], f"{where}.vary.\"{key}\"")
+        check_keys(spec, ["dist", "mean", "std"], f'{where}.vary."{key}"')
         std = _f(spec, "std", key, where)
         if std <= 0:
-            raise InputError(f"{where}.vary.\"{key}\".std = {std:g}: expected > 0")
+            raise InputError(f'{where}.vary."{key}".std = {std:g}: expected > 0')
         return rng.normal(_f(spec, "mean", key, where), std, n)
     raise InputError(f"{where}.vary.\"{key}\".dist = {dist!r}: expected 'uniform' or 'normal'")
 
@@ -68,7 +84,7 @@ def _draw(spec: Any, key: str, n: int, rng: np.random.Generator, where: str) -> 
 def _f(spec: dict, k: str, key: str, where: str) -> float:
     v = spec.get(k)
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise InputError(f"{where}.vary.\"{key}\".{k} = {v!r}: expected a finite number")
+        raise InputError(f'{where}.vary."{key}".{k} = {v!r}: expected a finite number')
     return float(v)
 
 
@@ -90,8 +106,10 @@ def _read_table(path: str) -> dict[str, np.ndarray]:
     head = [h.strip() for h in rows[0]]
     for j, h in enumerate(head):
         if not h:
-            raise InputError(f"--table '{path}' line 1, column {j + 1}: empty header (expected "
-                             f"a key such as jetpack.m_dry)")
+            raise InputError(
+                f"--table '{path}' line 1, column {j + 1}: empty header (expected "
+                f"a key such as jetpack.m_dry)"
+            )
         if head.count(h) > 1:
             raise InputError(f"--table '{path}' line 1: column '{h}' appears twice")
     out: dict[str, list[float]] = {h: [] for h in head}
@@ -102,14 +120,14 @@ def _read_table(path: str) -> dict[str, np.ndarray]:
             try:
                 out[h].append(float(v))
             except ValueError:
-                raise InputError(f"--table '{path}' line {i}, column '{h}': {v!r} is not a "
-                                 f"number") from None
+                raise InputError(f"--table '{path}' line {i}, column '{h}': {v!r} is not a number") from None
     return {h: np.asarray(v) for h, v in out.items()}
 
 
 def run(args: argparse.Namespace) -> int:
     from ..output import atomic_dir, check_out_dir, write_csv, write_json
     from ..simulate import simulate_batch
+
     path = Path(args.scenario)
     doc = load_toml(path)
     where = str(path)
@@ -118,9 +136,11 @@ def run(args: argparse.Namespace) -> int:
         check_keys(doc, BATCH_KEYS, where)
         base = doc.get("scenario")
         if not isinstance(base, str):
-            raise InputError(f"{where}: missing required key 'scenario' (the simulate scenario)"
-                             if base is None else f"{where}: scenario = {base!r}: expected the "
-                             f"file name of the simulate scenario")
+            raise InputError(
+                f"{where}: missing required key 'scenario' (the simulate scenario)"
+                if base is None
+                else f"{where}: scenario = {base!r}: expected the file name of the simulate scenario"
+            )
         base_path = resolve_reference(base, path, f"{where}: scenario")
         n = args.samples if args.samples is not None else doc.get("samples", 100)
         seed = args.seed if args.seed is not None else doc.get("seed", 0)
@@ -130,8 +150,9 @@ def run(args: argparse.Namespace) -> int:
         overrides = list(extra) + overrides
         vary = doc.get("vary", {})
         if not isinstance(vary, dict):
-            raise InputError(f"{where} [vary]: expected a table of [vary.\"<key>\"] tables, got "
-                             f"vary = {vary!r}")
+            raise InputError(
+                f'{where} [vary]: expected a table of [vary."<key>"] tables, got vary = {vary!r}'
+            )
     else:
         base_path, n = path, args.samples if args.samples is not None else 100
         seed = args.seed if args.seed is not None else 0
@@ -141,7 +162,8 @@ def run(args: argparse.Namespace) -> int:
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise InputError(f"samples = {n!r}: expected an integer >= 1")
     from ..simulate import check_batch_memory
-    check_batch_memory(base_path, overrides, n)     # before drawing: what bounds n is memory
+
+    check_batch_memory(base_path, overrides, n)  # before drawing: what bounds n is memory
     rng = np.random.default_rng(seed)
     samples: dict[str, np.ndarray] = {}
     for key, spec in vary.items():
@@ -152,8 +174,9 @@ def run(args: argparse.Namespace) -> int:
         k, rngtxt = item.split("=", 1)
         bounds = rngtxt.split(":")
         if len(bounds) != 2:
-            raise InputError(f"--vary '{item}': expected exactly two numbers KEY=LOW:HIGH, got "
-                             f"{len(bounds)} fields")
+            raise InputError(
+                f"--vary '{item}': expected exactly two numbers KEY=LOW:HIGH, got {len(bounds)} fields"
+            )
         try:
             lo, hi = (float(x) for x in bounds)
         except ValueError:
@@ -167,58 +190,72 @@ def run(args: argparse.Namespace) -> int:
         tab = _read_table(args.table)
         both = sorted(set(tab) & set(samples))
         if both:
-            raise InputError(f"--table '{args.table}': {', '.join(both)} also varied by the "
-                             f"batch file or --vary")
+            raise InputError(
+                f"--table '{args.table}': {', '.join(both)} also varied by the batch file or --vary"
+            )
         samples.update(tab)
     if not samples:
-        raise InputError("nothing to vary: give a batch file with [vary.<key>], --vary "
-                         "KEY=LOW:HIGH or --table FILE.csv")
+        raise InputError(
+            "nothing to vary: give a batch file with [vary.<key>], --vary KEY=LOW:HIGH or --table FILE.csv"
+        )
     out = Path(args.out) if args.out else Path("results") / f"batch_{scenario_name(path)}"
     inputs = [path, base_path, args.table]
-    check_out_dir(out, inputs)                # before the batch: fail fast
+    check_out_dir(out, inputs)  # before the batch: fail fast
     res = simulate_batch(base_path, samples, overrides, threads=args.threads)
     import matplotlib
-    matplotlib.use("Agg")         # the CLI only writes PNGs (the library leaves the backend)
+
+    matplotlib.use("Agg")  # the CLI only writes PNGs (the library leaves the backend)
     with atomic_dir(out, protect=inputs) as tmp:
         write_csv(tmp / "batch.csv", res.table())
         write_json(tmp / "summary.json", res.summary())
         _histograms(res, tmp / "histograms.png")
     N = res.values.shape[0]
     st = res.stats
-    print(f"{res.scenario.name}: {N} samples, {st['wall_time_s']:.2f} s integration "
-          f"({st['threads']} threads, {st['serial_segments']} serial segment(s) with surface "
-          f"events)")
+    print(
+        f"{res.scenario.name}: {N} samples, {st['wall_time_s']:.2f} s integration "
+        f"({st['threads']} threads, {st['serial_segments']} serial segment(s) with surface "
+        f"events)"
+    )
     summ = res.summary()["metrics"]
     for k in ("z_m.max", "z_m.settling_time", "mdot_kg_s.max", "energy.pump_hydraulic_J"):
-        if k in summ and summ[k]:
+        if summ.get(k):
             s = summ[k]
             print(f"  {k:28s} mean {s['mean']:10.4g}  p05 {s['p05']:10.4g}  p95 {s['p95']:10.4g}")
     print(f"wrote {out}/batch.csv, summary.json, histograms.png")
     w = res.summary()["warnings"]
     if w["total"]:
         codes = ", ".join(f"{k} {v}" for k, v in sorted(w["by_code"].items()))
-        print(f"jetocp: warning: {w['samples_with_warnings']} of {N} samples have warnings "
-              f"({codes}); see the 'warnings' column of {out}/batch.csv", file=sys.stderr)
+        print(
+            f"jetocp: warning: {w['samples_with_warnings']} of {N} samples have warnings "
+            f"({codes}); see the 'warnings' column of {out}/batch.csv",
+            file=sys.stderr,
+        )
     return 0
 
 
 def _histograms(res: Any, path: Path) -> None:
     import matplotlib.pyplot as plt
-    keys = [k for k in ("z_m.max", "z_m.settling_time", "mdot_kg_s.max",
-                        "energy.pump_hydraulic_J") if k in res.metrics]
+
+    keys = [
+        k
+        for k in ("z_m.max", "z_m.settling_time", "mdot_kg_s.max", "energy.pump_hydraulic_J")
+        if k in res.metrics
+    ]
     if not keys:
         return
     fig, axes = plt.subplots(1, len(keys), figsize=(4 * len(keys), 3.2), squeeze=False)
-    units = {"z_m.max": "peak altitude [m]", "z_m.settling_time": "settling time [s]",
-             "mdot_kg_s.max": "peak mass flow [kg/s]",
-             "energy.pump_hydraulic_J": "pump hydraulic energy [J]"}
+    units = {
+        "z_m.max": "peak altitude [m]",
+        "z_m.settling_time": "settling time [s]",
+        "mdot_kg_s.max": "peak mass flow [kg/s]",
+        "energy.pump_hydraulic_J": "pump hydraulic energy [J]",
+    }
     for ax, k in zip(axes.flat, keys):
         v = res.metrics[k]
         ax.hist(v[np.isfinite(v)], bins=30)
         ax.set_xlabel(units[k])
         ax.set_ylabel("samples [-]")
-    fig.suptitle(f"{res.scenario.name}: {res.values.shape[0]} samples of {', '.join(res.keys)}",
-                 fontsize=9)
+    fig.suptitle(f"{res.scenario.name}: {res.values.shape[0]} samples of {', '.join(res.keys)}", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

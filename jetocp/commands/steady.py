@@ -1,4 +1,5 @@
 """`jetocp steady`: the hover / level-flight operating point as a table or JSON."""
+
 from __future__ import annotations
 
 import argparse
@@ -42,24 +43,28 @@ ROWS = [
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("steady", help="hover / cruise operating point",
-                       description="Print the steady operating point (hover if --speed 0) from "
-                                   "the closed forms of Ch 3 (Eq 3.16-3.38, 3.76), and two "
-                                   "verdicts: within_actuator_limits (the pump's "
-                                   "hydraulics.mdot_max, the hose length hydraulics.L, the "
-                                   "nozzle's jetpack.alpha_max: what the pack can fly; "
-                                   "within_limits is the same verdict) and "
-                                   "meets_sizing_conditions (the five Chapter-5 design "
-                                   "conditions: jet <= 15 m/s, hose <= 7.5 m/s, weight ratio "
-                                   ">= 1.5, absolute pump pressure <= 4 bar, Re >= 6e4, at this "
-                                   "operating point), each with the conditions checked and "
-                                   "failed. Exit 0 either way (a point beyond a limit is "
-                                   "reported with a warning).")
+    p = sub.add_parser(
+        "steady",
+        help="hover / cruise operating point",
+        description="Print the steady operating point (hover if --speed 0) from "
+        "the closed forms of Ch 3 (Eq 3.16-3.38, 3.76), and two "
+        "verdicts: within_actuator_limits (the pump's "
+        "hydraulics.mdot_max, the hose length hydraulics.L, the "
+        "nozzle's jetpack.alpha_max: what the pack can fly; "
+        "within_limits is the same verdict) and "
+        "meets_sizing_conditions (the five Chapter-5 design "
+        "conditions: jet <= 15 m/s, hose <= 7.5 m/s, weight ratio "
+        ">= 1.5, absolute pump pressure <= 4 bar, Re >= 6e4, at this "
+        "operating point), each with the conditions checked and "
+        "failed. Exit 0 either way (a point beyond a limit is "
+        "reported with a warning).",
+    )
     p.add_argument("--preset", default="default", help=f"parameter preset: {', '.join(PRESETS)}")
     p.add_argument("--altitude", type=float, default=10.0, help="hover altitude z [m] (default 10)")
     p.add_argument("--speed", type=float, default=0.0, help="level-flight speed [m/s] (default 0)")
-    p.add_argument("--dim", type=int, choices=(2, 3), default=2,
-                   help="2D or 3D (yaw split) cruise, for --speed > 0")
+    p.add_argument(
+        "--dim", type=int, choices=(2, 3), default=2, help="2D or 3D (yaw split) cruise, for --speed > 0"
+    )
     p.add_argument("--json", action="store_true", help="print JSON (keys carry their unit)")
     add_set_option(p)
     p.set_defaults(func=run)
@@ -76,22 +81,23 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(to_jsonable({"preset": args.preset, **op}), indent=2))
         return 0
-    print(f"jetocp steady: preset '{args.preset}', "
-          f"{'hover' if args.speed == 0 else 'level flight'} at {args.altitude:g} m")
+    print(
+        f"jetocp steady: preset '{args.preset}', "
+        f"{'hover' if args.speed == 0 else 'level flight'} at {args.altitude:g} m"
+    )
     width = max(len(r[1]) for r in ROWS) + 2
     for key, label, unit, fmt in ROWS:
         if key in op:
             v = op[key]
-            txt = "n/a (no hose water at z = 0)" if key == "weight_ratio" and math.isinf(v) \
-                else fmt.format(v)
+            txt = "n/a (no hose water at z = 0)" if key == "weight_ratio" and math.isinf(v) else fmt.format(v)
             print(f"  {label:<{width}} {txt:>14}  {unit}")
     for note in op["notes"]:
         print(f"  warning: {note}")
     # the two verdicts apart: what the pack cannot do vs the design guidelines of Chapter 5
-    for title, key, table in (("actuator and hose limits", "within_actuator_limits",
-                               "actuator_limits"),
-                              ("Chapter-5 sizing conditions", "meets_sizing_conditions",
-                               "sizing_conditions")):
+    for title, key, table in (
+        ("actuator and hose limits", "within_actuator_limits", "actuator_limits"),
+        ("Chapter-5 sizing conditions", "meets_sizing_conditions", "sizing_conditions"),
+    ):
         print(f"  {title} ({key}): {'all met' if op[key] else 'NOT met'}")
         for cond in op[table]["checked"]:
             print(f"    {'FAILS' if cond in op[table]['failed'] else 'met':<6} {cond}")
