@@ -18,7 +18,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 from . import interrupts, output
 from .errors import InputError, JetocpError, SolverError
@@ -39,7 +39,7 @@ OUT_RULES = (
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse's own exit code is 2 already
+    def error(self, message: str) -> NoReturn:  # argparse's own exit code is 2 already
         self.exit(2, f"jetocp: error: {message}\n")
 
 
@@ -246,7 +246,7 @@ def _watch(fd: int) -> None:
         data = os.read(fd, 1)
         if data and data[0] in interrupts.EXIT_CODES:
             break
-    code = interrupts.EXIT_CODES[data[0]]
+    code = interrupts.EXIT_CODES[signal.Signals(data[0])]
     time.sleep(WATCHDOG_GRACE_S)
     with output.CRITICAL:  # never halfway through moving a result into place
         output.remove_temporaries()

@@ -6,9 +6,11 @@ Run ``python -m jetocp.docgen`` to rewrite both; a test fails if a committed fil
 
 from __future__ import annotations
 
+import argparse
 import math
 import signal
 from pathlib import Path
+from typing import cast
 
 from .interrupts import EXIT_CODES as EXIT_ON_SIGNAL
 from .params import SECTIONS, field_specs, thesis
@@ -161,7 +163,7 @@ def render_cli() -> str:
             parser.format_help().rstrip(),
             "```",
         ]
-        for name, p in sub.choices.items():
+        for name, p in cast(dict[str, argparse.ArgumentParser], sub.choices).items():
             parts += [f"\n## `jetocp {name}`\n", "```text", p.format_help().rstrip(), "```"]
         return "\n".join(parts) + "\n"
     finally:

@@ -34,6 +34,11 @@ class _PV:
 
     def __init__(self, p: ca.SX):
         self.p = p
+        # the sections (env, jetpack, ...) are set below from the parameter names
+        self.env: Any
+        self.jetpack: Any
+        self.hydraulics: Any
+        self.auv: Any
         names = numeric_names()
         for sname in SECTIONS:
             if sname == "model":

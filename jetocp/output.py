@@ -326,7 +326,7 @@ def _csv_block(cols: list[Any], a: int, b: int, ncols: int) -> bytes:
                 runs.append([c])
         else:
             runs.append(c)
-    pieces = []
+    pieces: list[Any] = []  # encoded rows, or one bytes block per run of numeric columns
     for r in runs:
         if isinstance(r, list) and r and isinstance(r[0], np.ndarray):
             pieces.append(_float_rows(np.column_stack([c[a:b] for c in r])))

@@ -17,7 +17,7 @@ import math
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -93,6 +93,8 @@ class _Section:
     """Validation shared by every section: type, finiteness and range per field metadata."""
 
     _name: str = ""
+    # every section is a dataclass; declared here so that dataclasses.fields() accepts the base type
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -414,9 +416,8 @@ class Parameters:
             if f not in data[s]:
                 raise ParameterError(_unknown(f"{s}.{f}", _all_keys()))
             data[s][f] = value
-        return Parameters(
-            **{s: SECTIONS[s](**data[s]) for s in SECTIONS}, name=self.name if name is None else name
-        )
+        sections: dict[str, Any] = {s: SECTIONS[s](**data[s]) for s in SECTIONS}
+        return Parameters(**sections, name=self.name if name is None else name)
 
 
 def _meta(section: str, name: str) -> Mapping[str, Any]:

@@ -296,7 +296,7 @@ def load_scenario(
     overrides: Iterable[str] | None = None,
     *,
     expect: str | Iterable[str] | None = None,
-    tables: Mapping[str, Iterable[str]] | None = None,
+    tables: Mapping[str, Iterable[str] | None] | None = None,
     origin: str | Path | None = None,
 ) -> Scenario:
     """Load a scenario from a path or a dict and apply ``--set`` overrides.

@@ -16,6 +16,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -143,6 +144,7 @@ def _auv(
         if psi_deg is not None:
             vx, vy = v_xy * math.cos(math.radians(psi_deg)), v_xy * math.sin(math.radians(psi_deg))
         else:
+            assert v_y is not None, "v_y or psi_deg is required"
             vy = float(v_y)
             vx = math.sqrt(v_xy**2 - vy**2)
         c = steady.auv_cruise(p, vx, vy, 0.0)
@@ -385,7 +387,7 @@ CHECKS: list[Check] = [
 
 # ---- steady states of every closed-loop run vs closed forms (1e-6) --------------------------
 _SS = 1e-6
-_ST = dict(tol=_SS, steady=True)
+_ST: dict[str, Any] = dict(tol=_SS, steady=True)
 for _sc in ("model2_pid_altitude_1d", "model2_pid_altitude_1d_working",
             "model2_pid_altitude_1d_default", "combined_hover"):
     CHECKS += [

@@ -165,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_batch_memory(base_path, overrides, n)  # before drawing: what bounds n is memory
     rng = np.random.default_rng(seed)
-    samples: dict[str, np.ndarray] = {}
+    samples: dict[str, Any] = {}  # key -> np.ndarray of its n values
     for key, spec in vary.items():
         samples[key] = _draw(spec, key, n, rng, where)
     for item in args.vary:

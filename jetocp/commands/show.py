@@ -118,7 +118,7 @@ def _resolve_batch(path: Path, overrides: list[str]) -> dict[str, Any]:
     base_path = resolve_reference(base, path, f"{path}: scenario")
     items = [*items, *overrides]
     params, tables = _resolve_simulate(base_path, items)
-    batch = {
+    batch: dict[str, Any] = {
         "scenario": str(base_path.resolve()),
         **{k: doc[k] for k in ("samples", "seed") if k in doc},
         "set": items,
@@ -153,7 +153,7 @@ def resolved(path: Path, overrides: list[str]) -> dict[str, Any]:
     doc = load_toml(path)
     kind = doc.get("kind", "simulate")
     if kind == "batch":
-        r = _resolve_batch(path, overrides)
+        r: dict[str, Any] = _resolve_batch(path, overrides)
     else:
         tables: dict[str, Any] = {
             k: v
