@@ -63,7 +63,7 @@ def _quad_drag(k: Any, v: Any, signed: bool) -> Any:
 
 # --- primitive equations (each exists once) -------------------------------------------------
 def _areas(P: _PV, conv: Conventions) -> tuple[Any, Any, Any]:
-    """(A1 hose, A_T thrust, A_j hydraulic jet) [m²]. SPEC §3 for the 'thesis' mix."""
+    """(A1 hose, A_T thrust, A_j hydraulic jet) [m²]. The 'thesis' mix: docs/differences.md row 1."""
     j = P.jetpack
     if conv.areas == "table_6_1":
         A1, A2 = 0.0079, 0.002

@@ -268,14 +268,14 @@ class Conventions(_Section):
         ("thesis", "consistent"),
         "'thesis': thrust on ONE nozzle's area pi*D2^2/4 but jet velocity of the hydraulics over "
         "n nozzles (the dissertation's mix); 'consistent': n*pi*D2^2/4 everywhere",
-        ref="SPEC §3",
+        ref="Eq 3.13 vs App. B (docs/differences.md row 1)",
     )
     areas: Literal["exact", "table_6_1"] = _choice(
         "exact",
         ("exact", "table_6_1"),
         "'exact': pi*D^2/4 (what the Simulink runs used); 'table_6_1': the rounded "
         "A1 = 0.0079, A2 = 0.002 m^2 of Table 6.1 (only valid for D1 0.10, D2 0.05)",
-        ref="SPEC §7",
+        ref="Table 6.1 (docs/differences.md row 2)",
     )
     friction: Literal["fixed", "laminar", "blasius", "swamee_jain", "haaland", "colebrook"] = _choice(
         "colebrook",
@@ -482,9 +482,9 @@ def _flatten(values: Mapping[str, Any] | Iterable[str]) -> dict[str, Any]:
 
 
 def thesis() -> Parameters:
-    """The dissertation's numbers and conventions exactly (SPEC §3, §7): one-nozzle thrust area with
-    two-nozzle hydraulics, exact areas, fixed f = 0.02, human drag, drag ~ v², thrust relative to
-    speed, Eq 4.10 propeller, AUV volume back-computed from the reported buoyancy 1382.15 N
+    """The dissertation's numbers and conventions exactly (docs/differences.md rows 1-2): one-nozzle
+    thrust area with two-nozzle hydraulics, exact areas, fixed f = 0.02, human drag, drag ~ v²,
+    thrust relative to speed, Eq 4.10 propeller, AUV volume back-computed from the reported buoyancy 1382.15 N
     (a 2 m × Ø0.3 m cylinder would displace 0.14137 m³ = 1386.9 N)."""
     return default().override(
         {

@@ -325,7 +325,7 @@ CHECKS: list[Check] = [
     Check("auv_pid_3d", "weight [N]", "Fig 6.28b", 1177.2, final("auv_weight_N"), tol=1e-6),
     Check("auv_pid_3d", "final vertical angle [rad]", "Fig 6.26b", -0.038,
           final("auv_delta_d_deg", math.pi / 180), note="labelled degrees, plotted in radians "
-          "(SPEC §7)"),
+          "(docs/simulation.md)"),
     Check("auv_pid_3d", "final horizontal angle [deg]", "Fig 6.26a", 7.5, final("auv_delta_r_deg"),
           note="steady state needs atan(F_y/F_x) = 10.3 deg (closed-form row); the figure's 7.5 "
                "deg at 90 s is still rising", explained=True),
