@@ -124,11 +124,9 @@ def _read_table(path: str) -> dict[str, np.ndarray]:
     return {h: np.asarray(v) for h, v in out.items()}
 
 
-def run(args: argparse.Namespace) -> int:
-    from ..output import atomic_dir, check_out_dir, write_csv, write_json
-    from ..simulate import simulate_batch
-
-    path = Path(args.scenario)
+def _plan(args: argparse.Namespace, path: Path) -> tuple[Path, int, int, list[str], dict[str, Any]]:
+    """(base scenario, samples, seed, overrides, [vary] tables) from a batch file or a plain
+    simulate scenario, the command line winning over the file."""
     doc = load_toml(path)
     where = str(path)
     overrides = list(args.overrides)
@@ -161,31 +159,40 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(f"seed = {seed!r}: expected a non-negative integer")
     if not isinstance(n, int) or isinstance(n, bool) or n < 1:
         raise InputError(f"samples = {n!r}: expected an integer >= 1")
-    from ..simulate import check_batch_memory
+    return base_path, n, seed, overrides, vary
 
-    check_batch_memory(base_path, overrides, n)  # before drawing: what bounds n is memory
+
+def _vary_option(item: str) -> tuple[str, float, float]:
+    """``--vary KEY=LOW:HIGH`` -> (key, low, high), checked."""
+    if "=" not in item or ":" not in item.split("=", 1)[1]:
+        raise InputError(f"--vary '{item}': expected KEY=LOW:HIGH, e.g. jetpack.m_dry=60:110")
+    k, rngtxt = item.split("=", 1)
+    bounds = rngtxt.split(":")
+    if len(bounds) != 2:
+        raise InputError(
+            f"--vary '{item}': expected exactly two numbers KEY=LOW:HIGH, got {len(bounds)} fields"
+        )
+    try:
+        lo, hi = (float(x) for x in bounds)
+    except ValueError:
+        raise InputError(f"--vary '{item}': LOW and HIGH must be numbers") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
+        raise InputError(f"--vary '{item}': expected finite LOW < HIGH")
+    return k.strip(), lo, hi
+
+
+def _samples(args: argparse.Namespace, vary: dict[str, Any], n: int, seed: int, where: str) -> dict[str, Any]:
+    """key -> np.ndarray of its n values: the file's [vary] tables, then --vary, then --table
+    (drawn in that order from one generator, so a seed gives the same batch)."""
     rng = np.random.default_rng(seed)
-    samples: dict[str, Any] = {}  # key -> np.ndarray of its n values
+    samples: dict[str, Any] = {}
     for key, spec in vary.items():
         samples[key] = _draw(spec, key, n, rng, where)
     for item in args.vary:
-        if "=" not in item or ":" not in item.split("=", 1)[1]:
-            raise InputError(f"--vary '{item}': expected KEY=LOW:HIGH, e.g. jetpack.m_dry=60:110")
-        k, rngtxt = item.split("=", 1)
-        bounds = rngtxt.split(":")
-        if len(bounds) != 2:
-            raise InputError(
-                f"--vary '{item}': expected exactly two numbers KEY=LOW:HIGH, got {len(bounds)} fields"
-            )
-        try:
-            lo, hi = (float(x) for x in bounds)
-        except ValueError:
-            raise InputError(f"--vary '{item}': LOW and HIGH must be numbers") from None
-        if not (math.isfinite(lo) and math.isfinite(hi)) or not lo < hi:
-            raise InputError(f"--vary '{item}': expected finite LOW < HIGH")
-        if k.strip() in samples:
-            raise InputError(f"--vary '{item}': {k.strip()} is varied twice")
-        samples[k.strip()] = rng.uniform(lo, hi, n)
+        key, lo, hi = _vary_option(item)
+        if key in samples:
+            raise InputError(f"--vary '{item}': {key} is varied twice")
+        samples[key] = rng.uniform(lo, hi, n)
     if args.table:
         tab = _read_table(args.table)
         both = sorted(set(tab) & set(samples))
@@ -198,17 +205,10 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(
             "nothing to vary: give a batch file with [vary.<key>], --vary KEY=LOW:HIGH or --table FILE.csv"
         )
-    out = Path(args.out) if args.out else Path("results") / f"batch_{scenario_name(path)}"
-    inputs = [path, base_path, args.table]
-    check_out_dir(out, inputs)  # before the batch: fail fast
-    res = simulate_batch(base_path, samples, overrides, threads=args.threads)
-    import matplotlib
+    return samples
 
-    matplotlib.use("Agg")  # the CLI only writes PNGs (the library leaves the backend)
-    with atomic_dir(out, protect=inputs) as tmp:
-        write_csv(tmp / "batch.csv", res.table())
-        write_json(tmp / "summary.json", res.summary())
-        _histograms(res, tmp / "histograms.png")
+
+def _report(res: Any, out: Path) -> None:
     N = res.values.shape[0]
     st = res.stats
     print(
@@ -230,6 +230,28 @@ def run(args: argparse.Namespace) -> int:
             f"({codes}); see the 'warnings' column of {out}/batch.csv",
             file=sys.stderr,
         )
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..output import atomic_dir, check_out_dir, write_csv, write_json
+    from ..simulate import check_batch_memory, simulate_batch
+
+    path = Path(args.scenario)
+    base_path, n, seed, overrides, vary = _plan(args, path)
+    check_batch_memory(base_path, overrides, n)  # before drawing: what bounds n is memory
+    samples = _samples(args, vary, n, seed, str(path))
+    out = Path(args.out) if args.out else Path("results") / f"batch_{scenario_name(path)}"
+    inputs = [path, base_path, args.table]
+    check_out_dir(out, inputs)  # before the batch: fail fast
+    res = simulate_batch(base_path, samples, overrides, threads=args.threads)
+    import matplotlib
+
+    matplotlib.use("Agg")  # the CLI only writes PNGs (the library leaves the backend)
+    with atomic_dir(out, protect=inputs) as tmp:
+        write_csv(tmp / "batch.csv", res.table())
+        write_json(tmp / "summary.json", res.summary())
+        _histograms(res, tmp / "histograms.png")
+    _report(res, out)
     return 0
 
 
