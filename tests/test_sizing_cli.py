@@ -146,3 +146,43 @@ def test_empty_grid_is_bad_input(capsys, tmp_path, grid, words):
     assert rc == 2
     for w in words:
         assert w in err, (w, err)
+
+
+def test_library_sweep_on_a_scenario_equals_the_command(capsys, tmp_path):
+    """jetocp.sweep(path) reads the scenario as `jetocp sweep` does: the same grid.csv numbers,
+    bit for bit, from the file path and from the bundled name (with --set items as overrides)."""
+    import jetocp
+    out = tmp_path / "s"
+    ov = ["grid.D1_n=9", "jetpack.m_dry=90"]
+    rc, _, _ = run(capsys, "sweep", SC / "sizing_thesis.toml", "--out", out, "--no-figures",
+                   *[a for kv in ov for a in ("--set", kv)])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "grid.csv")))
+    for source in (SC / "sizing_thesis.toml", "sizing_thesis"):
+        cols = jetocp.sweep(source, overrides=ov, progress=False).columns()
+        assert len(rows) == cols["D1_m"].size == 9 * 6
+        for name, col in cols.items():
+            if name == "violated":
+                assert [r[name] for r in rows] == list(col)
+            elif name == "feasible":
+                assert [r[name] for r in rows] == [str(bool(v)) for v in col]
+            else:
+                assert [float(r[name]) for r in rows] == col.tolist(), name
+
+
+def test_library_size_on_a_scenario_equals_the_command(capsys, tmp_path):
+    """jetocp.size(path) solves what `jetocp size` solves: the same result.json numbers."""
+    import jetocp
+    out = tmp_path / "z"
+    rc, _, _ = run(capsys, "size", SC / "sizing_relaxed.toml", "--out", out, "--no-figures")
+    assert rc == 0
+    cli = json.loads((out / "result.json").read_text())
+    lib = jetocp.size(SC / "sizing_relaxed.toml").summary()
+    for k in ("status", "D1_m", "D2_m", "pump_power_W", "objective_value", "quantities",
+              "margins", "active_constraints", "sensitivities", "iterations"):
+        assert lib[k] == cli[k], k
+    assert lib["grid_check"]["message"] == cli["grid_check"]["message"]
+    # Parameters as before: the scenario's own specs passed explicitly give the same optimum
+    cfg = jetocp.sizing.load_sizing_scenario(SC / "sizing_relaxed.toml")
+    again = jetocp.size(cfg.params, cfg.grid, cfg.constraints, cfg.nlp)
+    assert again.design == jetocp.size(cfg).design

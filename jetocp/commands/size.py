@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from ..cli import add_scenario_args
+from ..sizing.scenario import SizingScenario, load_sizing_scenario
 from .sweep import load, resolved_tables  # noqa: F401  (resolved_tables: `jetocp show`)
 
 
@@ -34,26 +35,26 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..resources import memory_guard
     from ..sizing import check_size_memory
-    cfg = load(args.scenario, args.overrides)
+    cfg = load_sizing_scenario(args.scenario, args.overrides)
     # before any work: the check grid and its map must fit in memory
-    est = check_size_memory(cfg["grid"], cfg["nlp"], len(cfg["constraints"]),
+    est = check_size_memory(cfg.grid, cfg.nlp, len(cfg.constraints),
                             figures=not args.no_figures)
     with memory_guard(est, "size", "lower nlp.check_grid_n (or n_altitudes)"):
         return _run(args, cfg)
 
 
-def _run(args: argparse.Namespace, cfg: dict) -> int:
+def _run(args: argparse.Namespace, cfg: SizingScenario) -> int:
     import warnings
     from ..checks import print_warnings
     from ..output import atomic_dir, check_out_dir, write_json
     from ..sizing import size
-    sc = cfg["scenario"]
+    sc = cfg.scenario
     out = Path(args.out) if args.out else Path("results") / sc.name
     check_out_dir(out, [args.scenario])       # before the NLP: fail fast
     with warnings.catch_warnings():
         # a missed grid check is printed as a jetocp warning below, not as Python's
         warnings.filterwarnings("ignore", message="jetocp size:", category=RuntimeWarning)
-        res = size(sc.params, cfg["grid"], cfg["constraints"], cfg["nlp"], progress=True)
+        res = size(sc.params, cfg.grid, cfg.constraints, cfg.nlp, progress=True)
     summary = res.summary()
     summary["scenario"] = sc.name
     summary["description"] = sc.description
@@ -62,7 +63,7 @@ def _run(args: argparse.Namespace, cfg: dict) -> int:
         write_json(tmp / "result.json", summary)
         if res.sweep is not None and not args.no_figures:
             (tmp / "figures").mkdir()
-            res.sweep.plot(tmp / "figures", ["pump_power_W"], formats=cfg["formats"],
+            res.sweep.plot(tmp / "figures", ["pump_power_W"], formats=cfg.formats,
                            optimum=(res.design["D1"], res.design["D2"]),
                            optimum_label="NLP optimum")
     print(f"jetocp size: {sc.name} ({sc.params.name} preset): {res.message()}")

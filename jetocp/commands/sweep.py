@@ -8,20 +8,17 @@ A sweep with no feasible point still writes everything and says so (exit 0).
 from __future__ import annotations
 
 import argparse
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 from ..cli import add_scenario_args
 from ..errors import InputError
-
-#: scenario tables of the sizing kinds (keys: docs/sizing.md)
-OUTPUT_KEYS = ["figures", "formats"]
-
+from ..sizing.scenario import TABLES, SizingScenario, load_sizing_scenario, split_overrides  # noqa: F401
 
 def tables() -> dict[str, Any]:
-    from ..sizing import _GRID_KEYS, _NLP_KEYS
-    return {"grid": list(_GRID_KEYS), "constraints": None, "nlp": list(_NLP_KEYS),
-            "output": OUTPUT_KEYS}
+    """The scenario tables of the sizing kinds (keys: docs/sizing.md)."""
+    return dict(TABLES)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -40,111 +37,32 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def split_overrides(overrides: list[str] | None) -> tuple[list[str], list[tuple[str, Any]]]:
-    """``--set`` items for the tables (``grid.D1_n=200``, ``nlp.max_iter=50``,
-    ``constraints.jet_velocity.max=20``, ``constraints.hose_velocity.enabled=false``,
-    ``preset=default``); the rest are parameters (``jetpack.m_dry=90``)."""
-    from ..scenario import split_overrides as split
-    params, edits = split(overrides, ("grid", "nlp", "output", "constraints"))
-    for k, _ in edits:
-        parts = k.split(".")
-        if parts[0] in ("grid", "nlp", "output") and len(parts) != 2:
-            raise InputError(f"--set {k}: expected {parts[0]}.<key>")
-        if parts[0] == "constraints" and not (len(parts) == 3 or k == "constraints.defaults"):
-            raise InputError(f"--set {k}: expected constraints.<name>.<key> (e.g. "
-                             f"constraints.jet_velocity.max=20)")
-    return params, edits
-
-
-#: A ``--set grid.<key>`` replaces the file's way of giving that axis: the keys it excludes.
-_AXIS_CONFLICTS = {"": ("_min", "_max", "_step", "_n"), "_n": ("", "_step"),
-                   "_step": ("", "_n"), "_min": ("",), "_max": ("",)}
-
-
-def _drop_axis_conflicts(tab: dict[str, Any], kv: dict[str, Any]) -> None:
-    """Before ``--set grid.*`` items are applied: ``grid.D1_n=400`` on a file that gives
-    ``D1_step`` replaces the step (and ``grid.D1=[...]`` a min/max/step range), instead of
-    failing with "give either ... not both"."""
-    for k in kv:
-        for axis in ("D1", "D2"):
-            if k.startswith(axis) and k[len(axis):] in _AXIS_CONFLICTS:
-                for suffix in _AXIS_CONFLICTS[k[len(axis):]]:
-                    if axis + suffix not in kv:
-                        tab.pop(axis + suffix, None)
-
-
 def load(path: str, overrides: list[str] | None = None) -> dict[str, Any]:
-    """Scenario -> dict(scenario, grid, constraints, nlp, output)."""
-    from ..scenario import load_scenario, load_toml, set_path
-    from ..sizing import constraints_from_spec, grid_from_spec, nlp_from_spec
-    doc = load_toml(path)
-    kind = doc.get("kind", "simulate")
-    if kind not in ("sweep", "size"):
-        # say so before complaining about the other kind's tables
-        raise InputError(f"{path}: kind = {kind!r} cannot be used by sweep/size, expected "
-                         f"'sweep' or 'size'")
-    pov, edits = split_overrides(overrides)
-    grid_kv = {k.split(".", 1)[1]: v for k, v in edits if k.startswith("grid.")}
-    if grid_kv and isinstance(doc.get("grid"), dict):
-        _drop_axis_conflicts(doc["grid"], grid_kv)
-    for k, v in edits:
-        set_path(doc, k, v)
-    try:
-        sc = load_scenario(doc, pov, expect=("sweep", "size"), tables=tables())
-    except InputError as exc:
-        # the loader saw a dict (the file plus the --set items): name the file
-        msg = str(exc)
-        if msg.startswith("scenario"):
-            msg = f"{path}" + msg[len("scenario"):]
-        raise InputError(msg) from None
-    sc.path = Path(path)
-    where = str(path)
-    grid = grid_from_spec(sc.tables.get("grid"), f"{where} [grid]")
-    cs = constraints_from_spec(sc.tables.get("constraints"), f"{where} [constraints]")
-    nlp = nlp_from_spec(sc.tables.get("nlp"), grid, f"{where} [nlp]")
-    out = dict(sc.tables.get("output", {}))
-    figs = out.get("figures", "default")
-    from ..sizing import QUANTITIES, _PLOT_DEFAULT
-    if figs == "default":
-        figs = list(_PLOT_DEFAULT)
-    elif figs == "all":
-        figs = list(QUANTITIES)
-    elif figs == "none":
-        figs = []
-    elif not (isinstance(figs, list) and all(isinstance(f, str) for f in figs)):
-        raise InputError(f"{where} [output] figures = {figs!r}: expected 'default', 'all', "
-                         f"'none' or a list of quantity names")
-    for f in figs:
-        if f not in QUANTITIES:
-            from ..scenario import closest
-            raise InputError(f"{where} [output] figures: unknown quantity {f!r}"
-                             f"{closest(f, QUANTITIES)}")
-    fmts = out.get("formats", ["png", "svg"])
-    if not (isinstance(fmts, list) and fmts and all(f in ("png", "svg", "pdf") for f in fmts)):
-        raise InputError(f"{where} [output] formats = {fmts!r}: expected a non-empty list of "
-                         f"'png', 'svg', 'pdf'")
-    return dict(scenario=sc, grid=grid, constraints=cs, nlp=nlp, figures=figs, formats=fmts)
+    """Scenario -> dict(scenario, grid, constraints, nlp, figures, formats): the fields of
+    :func:`jetocp.sizing.scenario.load_sizing_scenario`, for callers that index by name."""
+    cfg = load_sizing_scenario(path, overrides)
+    return {f.name: getattr(cfg, f.name) for f in fields(cfg)}
 
 
 def run(args: argparse.Namespace) -> int:
     from ..resources import memory_guard
     from ..sizing import _COARSER, check_sweep_memory, grid_label
-    cfg = load(args.scenario, args.overrides)
-    figures = not args.no_figures and bool(cfg["figures"])
+    cfg = load_sizing_scenario(args.scenario, args.overrides)
+    figures = not args.no_figures and bool(cfg.figures)
     # before any work: the grid, grid.csv and the maps must fit in memory
-    est = check_sweep_memory(cfg["grid"], len(cfg["constraints"]), csv=True, figures=figures)
-    with memory_guard(est, f"sweep {grid_label(cfg['grid'])}", _COARSER):
+    est = check_sweep_memory(cfg.grid, len(cfg.constraints), csv=True, figures=figures)
+    with memory_guard(est, f"sweep {grid_label(cfg.grid)}", _COARSER):
         return _run(args, cfg, figures)
 
 
-def _run(args: argparse.Namespace, cfg: dict[str, Any], figures: bool) -> int:
+def _run(args: argparse.Namespace, cfg: SizingScenario, figures: bool) -> int:
     from ..output import atomic_dir, check_out_dir, write_json
     from ..sizing import sweep
-    sc = cfg["scenario"]
+    sc = cfg.scenario
     out = Path(args.out) if args.out else Path("results") / sc.name
     check_out_dir(out, [args.scenario])       # before the sweep: fail fast
     compile_ = {"auto": "auto", "yes": True, "no": False}[args.compile]
-    res = sweep(sc.params, cfg["grid"], cfg["constraints"], compile=compile_, progress=True)
+    res = sweep(sc.params, cfg.grid, cfg.constraints, compile=compile_, progress=True)
     summary = res.summary()
     summary["scenario"] = sc.name
     summary["description"] = sc.description
@@ -155,7 +73,7 @@ def _run(args: argparse.Namespace, cfg: dict[str, Any], figures: bool) -> int:
         write_json(tmp / "summary.json", summary)
         if figures:
             (tmp / "figures").mkdir()
-            res.plot(tmp / "figures", cfg["figures"], formats=cfg["formats"], optimum=optimum,
+            res.plot(tmp / "figures", cfg.figures, formats=cfg.formats, optimum=optimum,
                      optimum_label=label)
     print_summary(summary, out, figures=figures)
     from ..checks import print_warnings
@@ -171,7 +89,7 @@ def _warnings(summary: dict[str, Any]) -> list[str]:
     return []
 
 
-def _optimum(params: Any, cfg: dict[str, Any], summary: dict[str, Any], sw: Any
+def _optimum(params: Any, cfg: SizingScenario, summary: dict[str, Any], sw: Any
              ) -> tuple[tuple[float, float] | None, str]:
     """The NLP optimum over the grid's box (or its least-violating design) to mark on the maps;
     recorded in the summary with its comparison against the best feasible grid point. A solver
@@ -184,8 +102,8 @@ def _optimum(params: Any, cfg: dict[str, Any], summary: dict[str, Any], sw: Any
         with warnings.catch_warnings():
             # its own grid check is judged below (and printed as a jetocp warning)
             warnings.filterwarnings("ignore", message="jetocp size:", category=RuntimeWarning)
-            r = size(params, cfg["grid"], cfg["constraints"],
-                     replace(cfg["nlp"], sensitivities=False, check_grid_n=60))
+            r = size(params, cfg.grid, cfg.constraints,
+                     replace(cfg.nlp, sensitivities=False, check_grid_n=60))
     except SolverError as exc:
         summary["nlp"] = {"status": "failed", "message": str(exc)}
         return None, ""
@@ -256,9 +174,9 @@ def resolved_tables(path: str | Path, overrides: list[str] | None = None
                     ) -> tuple[Any, dict[str, Any]]:
     """For ``jetocp show``: the parameters and every sizing table with its defaults filled in
     and the ``--set`` items (parameters and tables) applied, exactly as sweep/size run them."""
-    cfg = load(str(path), overrides)
-    g, opts = cfg["grid"], cfg["nlp"]
-    raw = dict(cfg["scenario"].tables.get("grid", {}))
+    cfg = load_sizing_scenario(str(path), overrides)
+    g, opts = cfg.grid, cfg.nlp
+    raw = dict(cfg.scenario.tables.get("grid", {}))
     grid: dict[str, Any] = {}
     for axis, (lo, hi) in (("D1", (0.08, 0.15)), ("D2", (0.03, 0.08))):
         keys = [k for k in raw if k == axis or (k.startswith(axis + "_"))]
@@ -271,7 +189,7 @@ def resolved_tables(path: str | Path, overrides: list[str] | None = None
         if k in raw:
             grid[k] = raw[k]
     cons = {"defaults": "none"}
-    for c in cfg["constraints"]:
+    for c in cfg.constraints:
         d = {k: v for k, v in c.to_dict().items() if k not in ("name", "unit")}
         cons[c.name] = d
     nlp = {"variables": list(opts.variables), "objective": opts.objective,
@@ -282,6 +200,6 @@ def resolved_tables(path: str | Path, overrides: list[str] | None = None
         nlp[f"{v}_bounds{units[v]}"] = [lo, hi]
     for v, (lo, hi) in opts.wide_box.items():
         nlp[f"wide_box_{v}_m"] = [lo, hi]
-    return cfg["scenario"].params, {"grid": grid, "constraints": cons, "nlp": nlp,
-                                    "output": {"figures": cfg["figures"],
-                                               "formats": cfg["formats"]}}
+    return cfg.scenario.params, {"grid": grid, "constraints": cons, "nlp": nlp,
+                                    "output": {"figures": cfg.figures,
+                                               "formats": cfg.formats}}

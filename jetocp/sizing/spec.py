@@ -1,0 +1,467 @@
+"""What the user asks of a sweep or a sizing: the constraints (:class:`Constraint`,
+:data:`CHAPTER5`), the D1 × D2 grid and its altitudes (:class:`Grid`) and the NLP options
+(:class:`NLPOptions`), each built and checked from its scenario table (keys: docs/sizing.md)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from ..errors import InputError
+from ..scenario import check_keys, closest
+from .quantities import NLP_VARIABLES, QUANTITIES, _QNAMES
+
+
+# --------------------------------------------------------------------------------------------
+# constraints
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Constraint:
+    """A limit on a computed quantity: ``quantity <= max`` and/or ``quantity >= min``.
+
+    Its margin is normalised so every constraint reads ``g <= 0``: ``q/max - 1`` and
+    ``1 - q/min`` (a relative violation, 0.1 = 10 % past the limit).
+    """
+
+    name: str
+    quantity: str
+    max: float | None = None
+    min: float | None = None
+    ref: str = ""
+
+    def __post_init__(self) -> None:
+        where = f"constraint '{self.name}'"
+        if self.quantity not in QUANTITIES:
+            raise InputError(f"{where}: quantity = {self.quantity!r}: unknown"
+                             f"{closest(self.quantity, _QNAMES)} (one of {', '.join(_QNAMES)})")
+        if self.max is None and self.min is None:
+            raise InputError(f"{where}: give 'max' and/or 'min'")
+        for k in ("max", "min"):
+            v = getattr(self, k)
+            if v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise InputError(f"{where}.{k} = {v!r}: expected a finite number")
+            if v <= 0:
+                raise InputError(f"{where}.{k} = {v!r}: wrong sign, {self.quantity} is positive "
+                                 f"by definition: expected a limit > 0 "
+                                 f"{QUANTITIES[self.quantity][0]}")
+            object.__setattr__(self, k, float(v))
+        if self.max is not None and self.min is not None and self.min > self.max:
+            raise InputError(f"{where}: min = {self.min:g} > max = {self.max:g}: no value meets it")
+
+    @property
+    def unit(self) -> str:
+        return QUANTITIES[self.quantity][0]
+
+    def label(self) -> str:
+        """Human-readable form, e.g. 'jet_velocity_m_s ≤ 15 m/s' (map labels)."""
+        parts = []
+        if self.min is not None:
+            parts.append(f"≥ {self.min:g}")
+        if self.max is not None:
+            parts.append(f"≤ {self.max:g}")
+        u = "" if self.unit == "-" else f" {self.unit}"
+        return f"{self.quantity} {' and '.join(parts)}{u}"
+
+    def margins(self, q: Any) -> list[Any]:
+        """Normalised margins ``g <= 0`` (one per side), for numbers, arrays or CasADi symbols."""
+        out = []
+        if self.max is not None:
+            out.append(q / self.max - 1)
+        if self.min is not None:
+            out.append(1 - q / self.min)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form: name, quantity, unit, max/min, ref."""
+        d: dict[str, Any] = {"name": self.name, "quantity": self.quantity, "unit": self.unit}
+        if self.max is not None:
+            d["max"] = self.max
+        if self.min is not None:
+            d["min"] = self.min
+        if self.ref:
+            d["ref"] = self.ref
+        return d
+
+
+#: The five conditions of Chapter 5 (Sec 5.3.1-5.3.5). 4 bar is absolute (Sec 5.3.4).
+CHAPTER5: tuple[Constraint, ...] = (
+    Constraint("jet_velocity", "jet_velocity_m_s", max=15.0, ref="Sec 5.3.1"),
+    Constraint("hose_velocity", "hose_velocity_m_s", max=7.5, ref="Sec 5.3.2"),
+    Constraint("weight_ratio", "weight_ratio", min=1.5, ref="Sec 5.3.3"),
+    Constraint("pump_pressure", "pump_pressure_abs_Pa", max=4.0e5, ref="Sec 5.3.4"),
+    Constraint("reynolds", "reynolds", min=60000.0, ref="Sec 5.3.5"),
+)
+
+_CONSTRAINT_KEYS = ("quantity", "max", "min", "enabled", "ref")
+
+#: A point meets a constraint when its normalised margin is at most this (rounding).
+FEASIBLE_TOL = 1e-9
+
+
+def constraints_from_spec(spec: Mapping[str, Any] | Sequence[Constraint] | None,
+                          where: str = "[constraints]") -> list[Constraint]:
+    """Constraints from a scenario table (or a list of :class:`Constraint`, returned as is).
+
+    The table starts from the Chapter-5 set (``defaults = "chapter5"``, the default) or from none
+    (``defaults = "none"``). A sub-table named like a default edits it (any of quantity/max/min;
+    ``max``/``min`` given replace the default's limits on that side), ``enabled = false`` removes
+    it, a new name adds a constraint on any quantity of :data:`QUANTITIES`.
+    """
+    if spec is None:
+        return list(CHAPTER5)
+    if not isinstance(spec, Mapping):
+        out = list(spec)
+        for c in out:
+            if not isinstance(c, Constraint):
+                raise InputError(f"{where}: expected Constraint objects, got {c!r}")
+        _unique(out, where)
+        return out
+    defaults = spec.get("defaults", "chapter5")
+    if defaults not in ("chapter5", "none"):
+        raise InputError(f"{where}.defaults = {defaults!r}: expected 'chapter5' or 'none'")
+    base = {c.name: c for c in CHAPTER5} if defaults == "chapter5" else {}
+    out = dict(base)
+    for name, tab in spec.items():
+        if name == "defaults":
+            continue
+        w = f"{where}.{name}"
+        if not isinstance(tab, Mapping):
+            raise InputError(f"{w}: expected a table like {{ quantity = \"jet_velocity_m_s\", "
+                             f"max = 15 }} (or enabled = false)")
+        check_keys(tab, _CONSTRAINT_KEYS, w)
+        enabled = tab.get("enabled", True)
+        if not isinstance(enabled, bool):
+            raise InputError(f"{w}.enabled = {enabled!r}: expected true or false")
+        if not enabled:
+            if name not in base:
+                raise InputError(f"{w}: enabled = false on a constraint that does not exist"
+                                 f"{closest(name, base)} (defaults: {', '.join(base) or 'none'})")
+            out.pop(name, None)
+            continue
+        old = base.get(name)
+        quantity = tab.get("quantity", old.quantity if old else None)
+        if quantity is None:
+            raise InputError(f"{w}: missing 'quantity' (one of {', '.join(_QNAMES)})")
+        if not isinstance(quantity, str):
+            raise InputError(f"{w}.quantity = {quantity!r}: expected a quantity name")
+        if "max" in tab or "min" in tab or old is None or quantity != old.quantity:
+            mx, mn = tab.get("max"), tab.get("min")
+        else:
+            mx, mn = old.max, old.min
+        ref = tab.get("ref", old.ref if old else "scenario")
+        if not isinstance(ref, str):
+            raise InputError(f"{w}.ref = {ref!r}: expected a string")
+        try:
+            out[name] = Constraint(name, quantity, max=mx, min=mn, ref=ref)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
+    return list(out.values())
+
+
+def _unique(cs: Sequence[Constraint], where: str) -> None:
+    seen = set()
+    for c in cs:
+        if c.name in seen:
+            raise InputError(f"{where}: constraint name '{c.name}' used twice")
+        seen.add(c.name)
+
+
+# --------------------------------------------------------------------------------------------
+# grid
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Grid:
+    """A D1 × D2 grid [m] and the hover altitudes [m] it is checked at.
+
+    ``altitude_m`` is the design altitude at which every quantity is reported (Appendix B: 10 m);
+    ``check_altitudes_m`` are the altitudes at which the constraints must all hold (default: just
+    the design altitude; an altitude range adds its samples).
+    """
+
+    D1: np.ndarray
+    D2: np.ndarray
+    altitude_m: float = 10.0
+    check_altitudes_m: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("D1", "D2"):
+            a = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if a.size == 0:
+                raise InputError(f"grid {name}: empty (no diameters to sweep)")
+            if not np.all(np.isfinite(a)) or np.any(a <= 0):
+                raise InputError(f"grid {name}: diameters must be finite and > 0 m")
+            if a.size > 1 and np.any(np.diff(a) <= 0):
+                raise InputError(f"grid {name}: diameters must be strictly increasing")
+            object.__setattr__(self, name, a)
+        z = self.altitude_m
+        if isinstance(z, bool) or not isinstance(z, (int, float)) or not math.isfinite(z) or z < 0:
+            raise InputError(f"grid altitude_m = {z!r}: expected a finite hover altitude >= 0 m")
+        # z = 0 is the take-off point on the surface: no water is lifted, so the weight ratio
+        # is +inf there (any 'min' on it is met, any 'max' violated)
+        object.__setattr__(self, "altitude_m", float(z) + 0.0)   # -0.0 -> 0.0
+        cz = tuple(float(v) + 0.0 for v in (self.check_altitudes_m or (z,)))
+        for v in cz:
+            if not math.isfinite(v) or v < 0:
+                raise InputError(f"grid check altitude {v!r}: expected a finite altitude >= 0 m")
+        object.__setattr__(self, "check_altitudes_m", tuple(sorted(set(cz))))
+        if self.D1.size * self.D2.size > 50_000_000:
+            raise InputError(f"grid {self.D1.size} × {self.D2.size}: more than 5e7 points "
+                             f"({self.D1.size * self.D2.size:.3g}); use a coarser grid")
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.D1.size, self.D2.size)
+
+    @property
+    def altitudes(self) -> tuple[float, ...]:
+        """Design altitude first, then the other check altitudes."""
+        return (self.altitude_m,) + tuple(z for z in self.check_altitudes_m
+                                          if z != self.altitude_m)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form: the diameters [m], shape and altitudes [m]."""
+        return {"D1_m": self.D1, "D2_m": self.D2, "shape": list(self.shape),
+                "altitude_m": self.altitude_m, "check_altitudes_m": list(self.check_altitudes_m)}
+
+
+def _axis(spec: Mapping[str, Any], name: str, where: str, default: np.ndarray) -> np.ndarray:
+    keys = [k for k in (name, f"{name}_min", f"{name}_max", f"{name}_step", f"{name}_n")
+            if k in spec]
+    if not keys:
+        return default
+    if name in spec:
+        if len(keys) > 1:
+            raise InputError(f"{where}: give either {name} (a list) or {name}_min/_max/_step|_n, "
+                             f"not both")
+        v = spec[name]
+        if not isinstance(v, (list, tuple)) or any(isinstance(x, bool) or not isinstance(
+                x, (int, float)) for x in v):
+            raise InputError(f"{where}.{name} = {v!r}: expected a list of diameters in m")
+        if len(v) == 0:
+            raise InputError(f"{where}.{name} = []: empty grid")
+        a = np.asarray(v, dtype=float)
+        if not np.all(np.isfinite(a)) or np.any(a <= 0):
+            raise InputError(f"{where}.{name} = {v!r}: diameters must be finite and > 0 m")
+        if a.size > 1 and np.any(np.diff(a) <= 0):
+            raise InputError(f"{where}.{name} = {v!r}: diameters must be strictly increasing "
+                             f"(a descending or repeated list is an inverted grid: sort it)")
+        return a
+    for k in (f"{name}_min", f"{name}_max"):
+        if k not in spec:
+            raise InputError(f"{where}: missing '{k}' (or give the list {name} = [...])")
+    lo, hi = _num(spec, f"{name}_min", where), _num(spec, f"{name}_max", where)
+    if lo <= 0:
+        raise InputError(f"{where}.{name}_min = {lo!r}: expected a diameter > 0 m")
+    if hi < lo:
+        raise InputError(f"{where}: {name}_max = {hi:g} < {name}_min = {lo:g}: inverted grid")
+    if (f"{name}_step" in spec) == (f"{name}_n" in spec):
+        raise InputError(f"{where}: give exactly one of {name}_step and {name}_n")
+    if f"{name}_step" in spec:
+        step = _num(spec, f"{name}_step", where)
+        if step <= 0:
+            raise InputError(f"{where}.{name}_step = {step!r}: expected a step > 0 m")
+        if hi > lo and step > (hi - lo) * (1 + 1e-12):
+            # lo:step:hi would be the single point lo: the box the user gave would silently
+            # collapse (and with it the NLP's bounds)
+            raise InputError(f"{where}.{name}_step = {step:g} m is wider than the range "
+                             f"{name}_min..{name}_max = {lo:g}..{hi:g} m ({hi - lo:g} m): the "
+                             f"axis would be the single point {lo:g} m; expected a step <= "
+                             f"{hi - lo:g} m (or {name}_min = {name}_max for one diameter)")
+        # MATLAB's lo:step:hi, endpoint included when it falls on the grid (to rounding)
+        n = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9)) + 1
+        if n > 100_000:
+            raise InputError(f"{where}.{name}_step = {step!r}: {n} points on one axis (max 1e5)")
+        return lo + step * np.arange(n)
+    n = spec[f"{name}_n"]
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1 or n > 100_000:
+        raise InputError(f"{where}.{name}_n = {n!r}: expected an integer in [1, 100000]")
+    if n == 1 and hi != lo:
+        raise InputError(f"{where}.{name}_n = 1 needs {name}_min = {name}_max")
+    return np.linspace(lo, hi, n)
+
+
+def _num(tab: Mapping[str, Any], key: str, where: str) -> float:
+    v = tab[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise InputError(f"{where}.{key} = {v!r}: expected a finite number")
+    return float(v)
+
+
+_GRID_KEYS = tuple(f"{a}{s}" for a in ("D1", "D2") for s in ("", "_min", "_max", "_step", "_n")) \
+    + ("altitude_m", "altitude_range_m", "n_altitudes")
+
+#: Appendix B's grid: D1 0.08:0.01:0.15, D2 0.03:0.01:0.08 (MATLAB colon ranges).
+APPENDIX_B_D1 = 0.08 + 0.01 * np.arange(8)
+APPENDIX_B_D2 = 0.03 + 0.01 * np.arange(6)
+
+
+def grid_from_spec(spec: Mapping[str, Any] | Grid | None, where: str = "[grid]") -> Grid:
+    """A :class:`Grid` from a scenario table (keys: docs/sizing.md); None = Appendix B's grid."""
+    if isinstance(spec, Grid):
+        return spec
+    spec = dict(spec or {})
+    check_keys(spec, _GRID_KEYS, where)
+    D1 = _axis(spec, "D1", where, APPENDIX_B_D1)
+    D2 = _axis(spec, "D2", where, APPENDIX_B_D2)
+    zs, z = _altitudes(spec, where)
+    return Grid(D1, D2, altitude_m=z, check_altitudes_m=zs)
+
+
+def _altitudes(spec: Mapping[str, Any], where: str) -> tuple[tuple[float, ...], float]:
+    rng = spec.get("altitude_range_m")
+    if rng is None:
+        if "n_altitudes" in spec:
+            raise InputError(f"{where}.n_altitudes needs altitude_range_m = [z_min, z_max]")
+        z = _num(spec, "altitude_m", where) if "altitude_m" in spec else 10.0
+        if z < 0:
+            raise InputError(f"{where}.altitude_m = {z!r}: expected a hover altitude >= 0 m")
+        return (z,), z
+    if (not isinstance(rng, (list, tuple)) or len(rng) != 2 or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+            for x in rng)):
+        raise InputError(f"{where}.altitude_range_m = {rng!r}: expected [z_min, z_max] in m")
+    lo, hi = float(rng[0]), float(rng[1])
+    if lo < 0 or hi < lo:
+        raise InputError(f"{where}.altitude_range_m = {rng!r}: expected 0 <= z_min <= z_max")
+    n = spec.get("n_altitudes", 5)
+    if isinstance(n, bool) or not isinstance(n, int) or n < 2 or n > 200:
+        raise InputError(f"{where}.n_altitudes = {n!r}: expected an integer in [2, 200]")
+    zs = tuple(np.linspace(lo, hi, n)) if hi > lo else (lo,)
+    z = _num(spec, "altitude_m", where) if "altitude_m" in spec else hi
+    if z < 0:
+        raise InputError(f"{where}.altitude_m = {z!r}: expected a hover altitude >= 0 m")
+    return tuple(zs) + (z,), z
+
+
+
+_NLP_KEYS = ("variables", "objective", "aggregate", "D1_bounds_m", "D2_bounds_m",
+             "n_nozzles_bounds", "L_bounds_m", "check_grid_n", "max_iter", "tol",
+             "sensitivities", "wide_box_D1_m", "wide_box_D2_m")
+
+
+
+@dataclass(frozen=True)
+class NLPOptions:
+    """The sizing NLP: which variables, their bounds, the objective (any quantity, minimised at
+    the design altitude, or its max/mean over the check altitudes), solver settings."""
+
+    variables: tuple[str, ...] = ("D1", "D2")
+    bounds: Mapping[str, tuple[float, float]] = field(default_factory=dict)
+    objective: str = "pump_power_W"
+    aggregate: str = "design"
+    check_grid_n: int = 400
+    max_iter: int = 300
+    tol: float = 1e-10
+    sensitivities: bool = True
+    wide_box: Mapping[str, tuple[float, float]] = field(
+        default_factory=lambda: {"D1": (0.02, 0.6), "D2": (0.01, 0.3)})
+
+    def __post_init__(self) -> None:
+        for v in self.variables:
+            if v not in NLP_VARIABLES:
+                raise InputError(f"[nlp].variables: {v!r} unknown{closest(v, NLP_VARIABLES)} "
+                                 f"(allowed: {', '.join(NLP_VARIABLES)})")
+        if len(set(self.variables)) != len(self.variables):
+            raise InputError("[nlp].variables: a variable is listed twice")
+        if "D1" not in self.variables or "D2" not in self.variables:
+            raise InputError("[nlp].variables must contain 'D1' and 'D2'")
+        if self.objective not in QUANTITIES:
+            raise InputError(f"[nlp].objective = {self.objective!r}: unknown"
+                             f"{closest(self.objective, _QNAMES)}")
+        if self.aggregate not in ("design", "max", "mean"):
+            raise InputError(f"[nlp].aggregate = {self.aggregate!r}: expected 'design', 'max' "
+                             f"or 'mean'")
+        for k, (lo, hi) in dict(self.bounds).items():
+            if k not in NLP_VARIABLES:
+                raise InputError(f"[nlp] bounds of unknown variable {k!r}")
+            if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0 or hi < lo:
+                raise InputError(f"[nlp].{k} bounds = [{lo!r}, {hi!r}]: expected 0 < lower <= "
+                                 f"upper")
+
+
+def nlp_from_spec(spec: Mapping[str, Any] | NLPOptions | None, grid: Grid,
+                  where: str = "[nlp]") -> NLPOptions:
+    """:class:`NLPOptions` from a scenario table; D1/D2 bounds default to the grid's box."""
+    if isinstance(spec, NLPOptions):
+        opts = spec
+        spec_b = dict(opts.bounds)
+    else:
+        spec = dict(spec or {})
+        check_keys(spec, _NLP_KEYS, where)
+        kw: dict[str, Any] = {}
+        if "variables" in spec:
+            v = spec["variables"]
+            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+                raise InputError(f"{where}.variables = {v!r}: expected a list like "
+                                 f"[\"D1\", \"D2\", \"n_nozzles\", \"L\"]")
+            kw["variables"] = tuple(v)
+        for k in ("objective", "aggregate"):
+            if k in spec:
+                if not isinstance(spec[k], str):
+                    raise InputError(f"{where}.{k} = {spec[k]!r}: expected a string")
+                kw[k] = spec[k]
+        for k, lo, hi in (("check_grid_n", 2, 3000), ("max_iter", 1, 100000)):
+            if k in spec:
+                v = spec[k]
+                if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                    raise InputError(f"{where}.{k} = {v!r}: expected an integer in [{lo}, {hi}]")
+                kw[k] = v
+        if "tol" in spec:
+            t = spec["tol"]
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 < t < 1:
+                raise InputError(f"{where}.tol = {t!r}: expected a number in (0, 1)")
+            kw["tol"] = float(t)
+        if "sensitivities" in spec:
+            if not isinstance(spec["sensitivities"], bool):
+                raise InputError(f"{where}.sensitivities: expected true or false")
+            kw["sensitivities"] = spec["sensitivities"]
+        spec_b = {}
+        for var, key in (("D1", "D1_bounds_m"), ("D2", "D2_bounds_m"),
+                         ("n_nozzles", "n_nozzles_bounds"), ("L", "L_bounds_m")):
+            if key in spec:
+                spec_b[var] = _pair(spec[key], f"{where}.{key}")
+        wide = {}
+        for var, key in (("D1", "wide_box_D1_m"), ("D2", "wide_box_D2_m")):
+            if key in spec:
+                wide[var] = _pair(spec[key], f"{where}.{key}")
+        if wide:
+            kw["wide_box"] = {**NLPOptions().wide_box, **wide}
+        opts = NLPOptions(**kw)
+    b = {"D1": (float(grid.D1[0]), float(grid.D1[-1])),
+         "D2": (float(grid.D2[0]), float(grid.D2[-1])),
+         "n_nozzles": (1.0, 4.0), "L": (grid.altitude_m + 1.0, 50.0)}
+    b.update(spec_b)
+    for var in opts.variables:
+        lo, hi = b[var]
+        if var == "n_nozzles" and (lo < 1 or hi > 8):
+            raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: expected within "
+                             f"[1, 8]")
+        if var == "n_nozzles" and math.floor(hi) < lo:
+            raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: contains no whole "
+                             f"number of nozzles")
+        if var == "L" and lo < max(grid.altitudes):
+            raise InputError(f"{where}.L_bounds_m = [{lo:g}, {hi:g}]: a hose shorter than the "
+                             f"hover altitude {max(grid.altitudes):g} m cannot reach the pack: "
+                             f"expected a lower bound >= {max(grid.altitudes):g} m")
+    z0 = 0.0 in (grid.altitudes if opts.aggregate != "design" else grid.altitudes[:1])
+    if opts.objective == "weight_ratio" and z0:
+        raise InputError(f"{where}.objective = 'weight_ratio': it is +inf at z = 0 m (no water "
+                         f"lifted), nothing to minimise there")
+    return replace(opts, bounds={v: b[v] for v in opts.variables})
+
+
+def _pair(v: Any, where: str) -> tuple[float, float]:
+    if (not isinstance(v, (list, tuple)) or len(v) != 2 or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x)
+            for x in v)):
+        raise InputError(f"{where} = {v!r}: expected [lower, upper]")
+    lo, hi = float(v[0]), float(v[1])
+    if lo <= 0:
+        raise InputError(f"{where} = {v!r}: wrong sign, expected a lower bound > 0")
+    if hi < lo:
+        raise InputError(f"{where} = {v!r}: inverted bounds (upper < lower)")
+    return lo, hi
