@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from ..cli import add_scenario_args
+from ..sizing.sweep import map_sweep
 from ..sizing.scenario import SizingScenario, load_sizing_scenario
 from .sweep import load, resolved_tables  # noqa: F401  (resolved_tables: `jetocp show`)
 
@@ -65,7 +66,7 @@ def _run(args: argparse.Namespace, cfg: SizingScenario) -> int:
             (tmp / "figures").mkdir()
             res.sweep.plot(tmp / "figures", ["pump_power_W"], formats=cfg.formats,
                            optimum=(res.design["D1"], res.design["D2"]),
-                           optimum_label="NLP optimum")
+                           optimum_label="NLP optimum", fine=map_sweep(res.sweep))
     print(f"jetocp size: {sc.name} ({sc.params.name} preset): {res.message()}")
     if res.status == "optimal":
         print(f"  IPOPT {res.ipopt_status}, {res.iterations} iterations; "

@@ -14,6 +14,7 @@ from typing import Any
 
 from ..cli import add_scenario_args
 from ..errors import InputError
+from ..sizing.sweep import map_sweep
 from ..sizing.scenario import TABLES, SizingScenario, load_sizing_scenario, split_overrides  # noqa: F401
 
 def tables() -> dict[str, Any]:
@@ -74,7 +75,7 @@ def _run(args: argparse.Namespace, cfg: SizingScenario, figures: bool) -> int:
         if figures:
             (tmp / "figures").mkdir()
             res.plot(tmp / "figures", cfg.figures, formats=cfg.formats, optimum=optimum,
-                     optimum_label=label)
+                     optimum_label=label, fine=map_sweep(res))
     print_summary(summary, out, figures=figures)
     from ..checks import print_warnings
     print_warnings(summary["warnings"])

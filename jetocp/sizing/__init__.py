@@ -25,7 +25,7 @@ from .spec import (CHAPTER5, FEASIBLE_TOL, Constraint, Grid, NLPOptions, constra
                    grid_from_spec, nlp_from_spec)
 from .plot import plot_sweep
 from .result import PROSE_CHOICE, SizingResult, SweepResult
-from .sweep import check_sweep_memory, grid_label, sweep, sweep_memory
+from .sweep import check_sweep_memory, grid_label, map_sweep, sweep, sweep_memory
 from .nlp import GRID_CHECK_TOL, check_size_memory, grid_comparison, size, size_memory
 from .scenario import SizingScenario, load_sizing_scenario
 
@@ -42,5 +42,5 @@ __all__ = [
     "sweep", "size", "evaluate", "point_function", "constraints_from_spec", "grid_from_spec",
     "nlp_from_spec", "THESIS_CHOICE", "FEASIBLE_TOL", "GEOMETRY", "NLP_VARIABLES", "PROSE_CHOICE",
     "GRID_CHECK_TOL", "check_size_memory", "check_sweep_memory", "grid_comparison", "grid_label",
-    "plot_sweep", "size_memory", "sweep_memory", "SizingScenario", "load_sizing_scenario",
+    "plot_sweep", "map_sweep", "size_memory", "sweep_memory", "SizingScenario", "load_sizing_scenario",
 ]

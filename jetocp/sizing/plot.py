@@ -1,4 +1,8 @@
-"""The contour maps of a sweep (Fig 5.2-5.7)."""
+"""The contour maps of a sweep (Fig 5.2-5.7), drawn from results only: a plot never computes.
+
+Labels come from :data:`LABELS` (a quantity's name and engineering unit, as a person reads it);
+grid.csv and summary.json stay SI with unit-suffixed names.
+"""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,13 +13,41 @@ import numpy as np
 from ..errors import InputError
 from ..scenario import closest
 from .quantities import QUANTITIES, THESIS_CHOICE, _QNAMES
-from .spec import Grid
+from .spec import Constraint
 
 #: Bytes of a contour map: matplotlib's copies of the drawn grid (measured: ~430 B per point,
 #: tracemalloc), drawn on at most _PLOT_MAX_AXIS points per axis (see SweepResult.plot).
 _PLOT_BYTES_PER_POINT = 450
 _PLOT_MAX_AXIS = 800
+#: Points per axis of the finer sweep a map of a coarse grid is drawn from
+#: (:func:`jetocp.sizing.sweep.map_sweep`): contours are the model's, not straight lines
+#: between Appendix B's 1-cm points.
 _PLOT_RESAMPLE = 161
+
+#: How the maps speak of a quantity: name -> (label, unit shown, factor from SI to that unit).
+LABELS: dict[str, tuple[str, str, float]] = {
+    "mass_flow_kg_s": ("mass flow", "kg/s", 1.0),
+    "jet_velocity_m_s": ("jet velocity", "m/s", 1.0),
+    "thrust_jet_velocity_m_s": ("jet velocity for thrust", "m/s", 1.0),
+    "hose_velocity_m_s": ("hose velocity", "m/s", 1.0),
+    "reynolds": ("hose Reynolds number", "-", 1.0),
+    "darcy_f": ("Darcy friction factor", "-", 1.0),
+    "thrust_N": ("thrust", "N", 1.0),
+    "thrust_appB_N": ("Appendix B thrust", "N", 1.0),
+    "total_mass_kg": ("net mass", "kg", 1.0),
+    "weight_N": ("net weight", "N", 1.0),
+    "hose_water_mass_kg": ("water in the hose", "kg", 1.0),
+    "weight_ratio": ("weight ratio", "-", 1.0),
+    "thrust_to_dry_weight": ("thrust / dry weight", "-", 1.0),
+    "thrust_appB_to_dry_weight": ("Appendix B thrust / dry weight", "-", 1.0),
+    "head_loss_m": ("friction head loss", "m", 1.0),
+    "pump_head_m": ("pump head", "m", 1.0),
+    "pump_pressure_gauge_Pa": ("pump pressure (gauge)", "bar", 1e-5),
+    "pump_pressure_abs_Pa": ("absolute pump pressure", "bar", 1e-5),
+    "flow_rate_m3_s": ("volume flow", "L/s", 1e3),
+    "pump_power_W": ("pump power", "kW", 1e-3),
+    "motor_power_W": ("motor power", "kW", 1e-3),
+}
 
 #: Fig 5.2-5.7 and the other Appendix-B maps.
 _PLOT_DEFAULT = ("jet_velocity_m_s", "hose_velocity_m_s", "weight_N", "weight_ratio",
@@ -24,20 +56,34 @@ _PLOT_DEFAULT = ("jet_velocity_m_s", "hose_velocity_m_s", "weight_N", "weight_ra
                  "pump_head_m", "motor_power_W")
 
 
+def axis_label(quantity: str) -> str:
+    """'pump power [kW]' for 'pump_power_W' (a dimensionless quantity has no unit)."""
+    name, unit, _ = LABELS[quantity]
+    return name if unit == "-" else f"{name} [{unit}]"
+
+
+def constraint_label(c: Constraint) -> str:
+    """A constraint in the map's units: 'absolute pump pressure ≤ 4 bar'."""
+    name, unit, k = LABELS[c.quantity]
+    parts = [f"≥ {c.min * k:g}"] if c.min is not None else []
+    parts += [f"≤ {c.max * k:g}"] if c.max is not None else []
+    return f"{name} {' and '.join(parts)}" + ("" if unit == "-" else f" {unit}")
+
+
 def plot_sweep(res: Any, out_dir: str | Path | None = None, quantities: Iterable[str] | None = None,
-         formats: Sequence[str] = ("png", "svg"), optimum: tuple[float, float] | None = None,
-         optimum_label: str = "optimum", resample: int = _PLOT_RESAMPLE) -> list[Any]:
+               formats: Sequence[str] = ("png", "svg"), optimum: tuple[float, float] | None = None,
+               optimum_label: str = "optimum", fine: Any = None) -> list[Any]:
     """One contour map per quantity over (D1, D2) [mm] (Fig 5.2-5.7): infeasible region
     hatched, constraint boundaries drawn and labelled, the dissertation's (100, 50) mm and
     the optimum (``optimum`` or the best feasible grid point) marked, the grid points dotted.
 
-    A grid coarser than ``resample`` points per axis is drawn from the same Function
-    evaluated on a ``resample``² grid over its box, so contours and constraint boundaries
-    are the model's, not straight lines between Appendix B's 1-cm points; a grid finer than
-    _PLOT_MAX_AXIS (800) points per axis is drawn on every k-th point (what 800 pixels show).
-    Saves ``<out_dir>/<quantity>.<fmt>``; returns the paths (or the figures if no out_dir).
+    ``fine``: a finer sweep of the same box to draw the contours from (the caller computes it,
+    e.g. :func:`jetocp.sizing.sweep.map_sweep`); the grid points, the best point and the title
+    are ``res``'s. A map finer than _PLOT_MAX_AXIS (800) points per axis is drawn on every k-th
+    point (what 800 pixels show). Saves ``<out_dir>/<quantity>.<fmt>``; returns the paths (or
+    the figures if no out_dir).
     """
-    import matplotlib
+    import matplotlib            # imported on first plot: a sweep without maps never loads it
     if out_dir is not None:
         matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
@@ -49,74 +95,16 @@ def plot_sweep(res: Any, out_dir: str | Path | None = None, quantities: Iterable
         b = res.best()
         optimum = (b["D1_m"], b["D2_m"]) if b else None
         optimum_label = "best grid point"
-    view = res
-    if min(res.grid.shape) >= 2 and min(res.grid.shape) < resample:
-        g = res.grid
-        from .sweep import sweep   # the resampled map (sweep imports this module)
-        view = sweep(res.params, Grid(np.linspace(g.D1[0], g.D1[-1], resample),
-                                       np.linspace(g.D2[0], g.D2[-1], resample),
-                                       g.altitude_m, g.check_altitudes_m),
-                     res.constraints, progress=False, tol=res.tol)
-    elif max(res.grid.shape) > _PLOT_MAX_AXIS:
-        view = res._thinned(_PLOT_MAX_AXIS)
+    view = fine if fine is not None else res
+    if max(view.grid.shape) > _PLOT_MAX_AXIS:
+        view = view._thinned(_PLOT_MAX_AXIS)
     out: list[Any] = []
-    X, Y = np.meshgrid(view.D1 * 1e3, view.D2 * 1e3, indexing="ij")
-    # infinite margins (the weight ratio at z = 0) are clipped so contours stay drawable
-    margins = {k: np.nan_to_num(m, nan=1e6, posinf=1e6, neginf=-1e6)
-               for k, m in view.margins.items()}
-    worst = np.max(np.stack(list(margins.values())), axis=0) if margins else \
-        np.full(view.grid.shape, -1.0)
-    can_contour = min(view.grid.shape) >= 2
-    none_ok = not res.feasible.any()
     for q in qs:
-        unit, desc, ref = QUANTITIES[q]
         fig, ax = plt.subplots(figsize=(7.2, 5.4))
-        Z = np.ma.masked_invalid(view.data[q])
-        if Z.mask.all():
-            # e.g. the weight ratio at z = 0: no water is lifted, the ratio is +inf
-            ax.text(0.5, 0.5, f"{q} is not finite anywhere on this grid\n"
-                    f"({'+inf: no water lifted at z = 0 m' if q == 'weight_ratio' else 'NaN'})",
-                    transform=ax.transAxes, ha="center", va="center", fontsize=10)
-        if can_contour:
-            if not Z.mask.all():
-                cf = ax.contourf(X, Y, Z, levels=20, cmap="viridis")
-                fig.colorbar(cf, ax=ax, label=f"{q} [{unit}]")
-            if (worst > view.tol).any():
-                top = max(float(np.nanmax(worst)), view.tol) * 2 + 1
-                with plt.rc_context({"hatch.color": "0.15", "hatch.linewidth": 0.6}):
-                    ax.contourf(X, Y, worst, levels=[view.tol, top], colors="none",
-                                hatches=["///"])
-                if (worst <= view.tol).any():
-                    ax.contour(X, Y, worst, levels=[view.tol], colors="lime",
-                               linewidths=2.0)
-                    ax.plot([], [], "-", color="lime", lw=2, label="feasible set boundary")
-            for c in view.constraints:
-                m = margins[c.name]
-                if np.nanmin(m) < 0 < np.nanmax(m):
-                    cs = ax.contour(X, Y, m, levels=[0.0], colors="w", linewidths=1.4,
-                                    linestyles="--")
-                    ax.clabel(cs, fmt={0.0: c.label()}, fontsize=7, inline=True)
-            gx, gy = np.meshgrid(res.D1 * 1e3, res.D2 * 1e3, indexing="ij")
-            ax.plot(gx.reshape(-1), gy.reshape(-1), ".", color="0.85", ms=2,
-                    label="grid points") if res.grid.D1.size * res.grid.D2.size <= 5000 \
-                else None
-        else:
-            # a single point or a 1 × N line: no area to contour; infeasible points crossed
-            sc = ax.scatter(X.reshape(-1), Y.reshape(-1), c=Z.reshape(-1), cmap="viridis",
-                            s=36)
-            if not Z.mask.all():
-                fig.colorbar(sc, ax=ax, label=f"{q} [{unit}]")
-            bad = (worst > view.tol).reshape(-1)
-            if bad.any():
-                ax.plot(X.reshape(-1)[bad], Y.reshape(-1)[bad], "x", color="k", ms=8,
-                        label="infeasible point")
-        ax.plot(THESIS_CHOICE[0] * 1e3, THESIS_CHOICE[1] * 1e3, "o", mfc="none", mec="r",
-                ms=10, mew=2, label="dissertation (100, 50) mm")
-        if optimum is not None:
-            ax.plot(optimum[0] * 1e3, optimum[1] * 1e3, "*", color="orange", mec="k", ms=14,
-                    label=f"{optimum_label} ({optimum[0] * 1e3:.1f}, "
-                          f"{optimum[1] * 1e3:.1f}) mm")
-        feas_txt = "  — NO FEASIBLE POINT" if none_ok else ""
+        _draw_map(fig, ax, res, view, q)
+        _mark_designs(ax, optimum, optimum_label)
+        _, desc, ref = QUANTITIES[q]
+        feas_txt = "  — NO FEASIBLE POINT" if not res.feasible.any() else ""
         ax.set_title(f"{desc} ({ref})\n{res.params.name} preset, hover at "
                      f"{res.grid.altitude_m:g} m; hatched: infeasible{feas_txt}", fontsize=9)
         ax.set_xlabel("feed-hose diameter D1 [mm]")
@@ -132,3 +120,75 @@ def plot_sweep(res: Any, out_dir: str | Path | None = None, quantities: Iterable
             out.append(path)
         plt.close(fig)
     return out
+
+
+def _worst(view: Any) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The drawable margins (infinite ones, the weight ratio at z = 0, clipped so contours stay
+    drawable) and their worst over the constraints at each point."""
+    margins = {k: np.nan_to_num(m, nan=1e6, posinf=1e6, neginf=-1e6)
+               for k, m in view.margins.items()}
+    worst = np.max(np.stack(list(margins.values())), axis=0) if margins else \
+        np.full(view.grid.shape, -1.0)
+    return margins, worst
+
+
+def _draw_map(fig: Any, ax: Any, res: Any, view: Any, q: str) -> None:
+    """The quantity over the map (contours, or points for a line or a single point)."""
+    X, Y = np.meshgrid(view.D1 * 1e3, view.D2 * 1e3, indexing="ij")
+    Z = np.ma.masked_invalid(view.data[q] * LABELS[q][2])
+    if Z.mask.all():
+        # e.g. the weight ratio at z = 0: no water is lifted, the ratio is +inf
+        ax.text(0.5, 0.5, f"{LABELS[q][0]} is not finite anywhere on this grid\n"
+                f"({'+inf: no water lifted at z = 0 m' if q == 'weight_ratio' else 'NaN'})",
+                transform=ax.transAxes, ha="center", va="center", fontsize=10)
+    margins, worst = _worst(view)
+    if min(view.grid.shape) < 2:
+        _draw_points(fig, ax, X, Y, Z, worst > view.tol, q)
+        return
+    if not Z.mask.all():
+        cf = ax.contourf(X, Y, Z, levels=20, cmap="viridis")
+        fig.colorbar(cf, ax=ax, label=axis_label(q))
+    _draw_feasible_set(ax, X, Y, worst, view.tol)
+    for c in view.constraints:
+        m = margins[c.name]
+        if np.nanmin(m) < 0 < np.nanmax(m):
+            cs = ax.contour(X, Y, m, levels=[0.0], colors="w", linewidths=1.4, linestyles="--")
+            ax.clabel(cs, fmt={0.0: constraint_label(c)}, fontsize=7, inline=True)
+    if res.grid.D1.size * res.grid.D2.size <= 5000:
+        gx, gy = np.meshgrid(res.D1 * 1e3, res.D2 * 1e3, indexing="ij")
+        ax.plot(gx.reshape(-1), gy.reshape(-1), ".", color="0.85", ms=2, label="grid points")
+
+
+def _draw_feasible_set(ax: Any, X: np.ndarray, Y: np.ndarray, worst: np.ndarray,
+                       tol: float) -> None:
+    """The infeasible region hatched (the map shows through) and the feasible set outlined."""
+    import matplotlib.pyplot as plt
+    if not (worst > tol).any():
+        return
+    top = max(float(np.nanmax(worst)), tol) * 2 + 1
+    with plt.rc_context({"hatch.color": "0.15", "hatch.linewidth": 0.6}):
+        ax.contourf(X, Y, worst, levels=[tol, top], colors="none", hatches=["///"])
+    if (worst <= tol).any():
+        ax.contour(X, Y, worst, levels=[tol], colors="lime", linewidths=2.0)
+        ax.plot([], [], "-", color="lime", lw=2, label="feasible set boundary")
+
+
+def _draw_points(fig: Any, ax: Any, X: np.ndarray, Y: np.ndarray, Z: Any, bad: np.ndarray,
+                 q: str) -> None:
+    """A single point or a 1 × N line: no area to contour; infeasible points crossed."""
+    sc = ax.scatter(X.reshape(-1), Y.reshape(-1), c=Z.reshape(-1), cmap="viridis", s=36)
+    if not Z.mask.all():
+        fig.colorbar(sc, ax=ax, label=axis_label(q))
+    bad = bad.reshape(-1)
+    if bad.any():
+        ax.plot(X.reshape(-1)[bad], Y.reshape(-1)[bad], "x", color="k", ms=8,
+                label="infeasible point")
+
+
+def _mark_designs(ax: Any, optimum: tuple[float, float] | None, optimum_label: str) -> None:
+    """The dissertation's (100, 50) mm and the optimum."""
+    ax.plot(THESIS_CHOICE[0] * 1e3, THESIS_CHOICE[1] * 1e3, "o", mfc="none", mec="r",
+            ms=10, mew=2, label="dissertation (100, 50) mm")
+    if optimum is not None:
+        ax.plot(optimum[0] * 1e3, optimum[1] * 1e3, "*", color="orange", mec="k", ms=14,
+                label=f"{optimum_label} ({optimum[0] * 1e3:.1f}, {optimum[1] * 1e3:.1f}) mm")

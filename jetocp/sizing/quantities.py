@@ -35,7 +35,7 @@ QUANTITIES: dict[str, tuple[str, str, str]] = {
     "darcy_f": ("-", "Darcy friction factor", "App. A"),
     "thrust_N": ("N", "model thrust at hover (= net weight)", "Eq 3.10"),
     "thrust_appB_N": ("N", "Appendix B's 'thrust' m_dot*vf (half the weight under 'thesis')",
-                      "App. B Ft, SPEC §3"),
+                      "App. B Ft, docs/differences.md #1"),
     "total_mass_kg": ("kg", "net mass m(z) = m_dry + kappa rho A1 z", "Eq 3.7"),
     "weight_N": ("N", "net weight m(z) g", "Sec 5.3.3"),
     "hose_water_mass_kg": ("kg", "water lifted in the hose kappa rho A1 z", "Eq 3.7"),

@@ -14,7 +14,7 @@ import numpy as np
 from ..params import Conventions, Parameters
 from ..output import Progress
 from .quantities import GEOMETRY, THESIS_CHOICE, _QNAMES, _VAR_UNITS, evaluate
-from .plot import _PLOT_RESAMPLE, plot_sweep
+from .plot import plot_sweep
 from .spec import FEASIBLE_TOL, Constraint, Grid, NLPOptions
 
 
@@ -186,9 +186,11 @@ class SweepResult:
 
     def plot(self, out_dir: str | Path | None = None, quantities: Iterable[str] | None = None,
              formats: Sequence[str] = ("png", "svg"), optimum: tuple[float, float] | None = None,
-             optimum_label: str = "optimum", resample: int = _PLOT_RESAMPLE) -> list[Any]:
-        """One contour map per quantity (:func:`jetocp.sizing.plot.plot_sweep`)."""
-        return plot_sweep(self, out_dir, quantities, formats, optimum, optimum_label, resample)
+             optimum_label: str = "optimum", fine: "SweepResult | None" = None) -> list[Any]:
+        """One contour map per quantity (:func:`jetocp.sizing.plot.plot_sweep`): drawn from this
+        result, or its contours from ``fine`` (a finer sweep of the same box the caller computed,
+        :func:`jetocp.sizing.sweep.map_sweep`); nothing is recomputed."""
+        return plot_sweep(self, out_dir, quantities, formats, optimum, optimum_label, fine)
 
 
 #: Sec 5.3's prose at (100, 50) mm, 10 m: what the text claims (the code gives other values).

@@ -222,6 +222,11 @@ class Grid:
         return (self.altitude_m,) + tuple(z for z in self.check_altitudes_m
                                           if z != self.altitude_m)
 
+    def refined(self, n: int) -> "Grid":
+        """The same box and altitudes on n × n points."""
+        return Grid(np.linspace(self.D1[0], self.D1[-1], n), np.linspace(self.D2[0], self.D2[-1], n),
+                    self.altitude_m, self.check_altitudes_m)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON form: the diameters [m], shape and altitudes [m]."""
         return {"D1_m": self.D1, "D2_m": self.D2, "shape": list(self.shape),

@@ -132,3 +132,13 @@ def _sweep(params: Parameters, g: Grid, cs: list[Constraint], compile: bool | st
     return SweepResult(params=params, grid=g, constraints=cs, data=data,
                        margins={k: v.reshape(g.shape) for k, v in margins.items()},
                        evaluator=how, seconds=time.perf_counter() - t0, tol=tol)
+
+
+def map_sweep(res: SweepResult, n: int = _PLOT_RESAMPLE) -> SweepResult | None:
+    """The finer sweep a map of ``res`` is drawn from (``res.plot(fine=...)``): the same
+    parameters, box, altitudes, constraints and tolerance on n × n points, so contours and
+    constraint boundaries are the model's, not straight lines between Appendix B's 1-cm points.
+    None when ``res`` is already that fine, or a line or a point (no area to refine)."""
+    if not 2 <= min(res.grid.shape) < n:
+        return None
+    return sweep(res.params, res.grid.refined(n), res.constraints, progress=False, tol=res.tol)
