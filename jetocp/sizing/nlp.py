@@ -55,24 +55,7 @@ class _NLP:
         obj_vals = [qz[z][_QINDEX[opts.objective]] for z in
                     (alts if opts.aggregate != "design" else alts[:1])]
         self.obj_scale = 1.0
-        g_list, self.g_info = [], []
-        for z in grid.check_altitudes_m:
-            k = 0
-            for c in cs:
-                q = qz[z][_QINDEX[c.quantity]]
-                # at z = 0 no water is lifted: the weight ratio m/water is +inf and has no
-                # derivative; use its reciprocal water/m there (the same sign of the margin)
-                inv = (qz[z][_QINDEX["hose_water_mass_kg"]] / qz[z][_QINDEX["total_mass_kg"]]
-                       if c.quantity == "weight_ratio" and z == 0 else None)
-                for side in (("max",) if c.max is not None else ()) + \
-                        (("min",) if c.min is not None else ()):
-                    # normalised with the (parametric) limit: q/lim - 1 or 1 - q/lim
-                    if inv is not None:
-                        g_list.append(1 - lim[k] * inv if side == "max" else lim[k] * inv - 1)
-                    else:
-                        g_list.append(q / lim[k] - 1 if side == "max" else 1 - q / lim[k])
-                    self.g_info.append((c.name, side, z, k))
-                    k += 1
+        g_list, self.g_info = _constraint_rows(qz, cs, lim, grid.check_altitudes_m)
         # the nozzle is fed by the hose: D2 < D1 (Parameters' own rule), always hard
         g_list.append(D2 / D1 - 1 + 1e-6)
         self.g_info.append(("geometry_D2_below_D1", "max", None, -1))
@@ -84,12 +67,7 @@ class _NLP:
                                                          self.soft) else gi
                              for gi, info in zip(g_list, self.g_info)])
         else:
-            if opts.aggregate == "max":
-                raw = ca.mmax(ca.vertcat(*obj_vals))
-            elif opts.aggregate == "mean":
-                raw = sum(obj_vals) / len(obj_vals)
-            else:
-                raw = obj_vals[0]
+            raw = _aggregate(obj_vals, opts.aggregate)
             self.raw_obj = ca.Function("obj", [x, P], [raw])
             s = ca.SX.sym("s")   # objective scale (parameter)
             f = raw / s
@@ -137,6 +115,42 @@ class _NLP:
                 "lam_p": np.array(sol["lam_p"]).reshape(-1), "status": st["return_status"],
                 "success": bool(st["success"]) or st["return_status"] in _SUCCESS,
                 "iter": int(st.get("iter_count", 0)), "pp": pp, "lbx": lbx, "ubx": ubx}
+
+
+
+def _constraint_rows(qz: Mapping[float, Any], cs: Sequence[Constraint], lim: ca.SX,
+                     altitudes: Iterable[float]) -> tuple[list[Any], list[tuple[Any, ...]]]:
+    """The normalised constraint rows g <= 0 at every check altitude, and for each row
+    (constraint name, side, altitude, index of its limit in ``lim``)."""
+    g_list: list[Any] = []
+    g_info: list[tuple[Any, ...]] = []
+    for z in altitudes:
+        k = 0
+        for c in cs:
+            q = qz[z][_QINDEX[c.quantity]]
+            # at z = 0 no water is lifted: the weight ratio m/water is +inf and has no
+            # derivative; use its reciprocal water/m there (the same sign of the margin)
+            inv = (qz[z][_QINDEX["hose_water_mass_kg"]] / qz[z][_QINDEX["total_mass_kg"]]
+                   if c.quantity == "weight_ratio" and z == 0 else None)
+            for side in (("max",) if c.max is not None else ()) + \
+                    (("min",) if c.min is not None else ()):
+                # normalised with the (parametric) limit: q/lim - 1 or 1 - q/lim
+                if inv is not None:
+                    g_list.append(1 - lim[k] * inv if side == "max" else lim[k] * inv - 1)
+                else:
+                    g_list.append(q / lim[k] - 1 if side == "max" else 1 - q / lim[k])
+                g_info.append((c.name, side, z, k))
+                k += 1
+    return g_list, g_info
+
+
+def _aggregate(vals: Sequence[Any], how: str) -> Any:
+    """The objective over the altitudes: its max, its mean, or the design altitude's value."""
+    if how == "max":
+        return ca.mmax(ca.vertcat(*vals))
+    if how == "mean":
+        return sum(vals) / len(vals)
+    return vals[0]
 
 
 def _start(sw: SweepResult, opts: NLPOptions, params: Parameters, quantity: str) -> list[float]:
@@ -380,30 +394,44 @@ def _sensitivities(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: flo
             continue
         d = {"value": float(p0[i]), "dobj_dp": float(lam_p[i]),
              "elasticity": float(lam_p[i] * p0[i] / obj) if obj else float("nan")}
-        h = 1e-4 * max(abs(p0[i]), 1e-8)
-        xs = []
-        for sgn in (1, -1):
-            pv = p0.copy()
-            pv[i] += sgn * h
-            s = prob.solve(sol["x"], p=pv, bounds={v: (sol["lbx"][k], sol["ubx"][k]) for k, v in
-                                                   enumerate(opts.variables)}, scale=scale)
-            xs.append(s["x"] if s["success"] else None)
-        if xs[0] is not None and xs[1] is not None:
-            for k, v in enumerate(opts.variables):
-                d[f"d{v}_dp"] = float((xs[0][k] - xs[1][k]) / (2 * h))
+        d.update(_design_derivatives(prob, sol, opts, scale, p0, i))
         out[name] = d
-    # limits of the constraints (the multipliers, per unit of the limit)
-    nl = prob.n_lim
-    lam_lim = -sol["lam_p"][len(names):len(names) + nl] * scale
+    out.update(_limit_sensitivities(prob, sol, scale, obj, len(names)))
+    return out
+
+
+def _design_derivatives(prob: _NLP, sol: dict[str, Any], opts: NLPOptions, scale: float,
+                        p0: np.ndarray, i: int) -> dict[str, float]:
+    """d(variable*)/d(parameter i) by central re-solves (warm-started at the optimum); empty
+    when either re-solve fails."""
+    h = 1e-4 * max(abs(p0[i]), 1e-8)
+    xs = []
+    for sgn in (1, -1):
+        pv = p0.copy()
+        pv[i] += sgn * h
+        s = prob.solve(sol["x"], p=pv, bounds={v: (sol["lbx"][k], sol["ubx"][k]) for k, v in
+                                               enumerate(opts.variables)}, scale=scale)
+        xs.append(s["x"] if s["success"] else None)
+    if xs[0] is None or xs[1] is None:
+        return {}
+    return {f"d{v}_dp": float((xs[0][k] - xs[1][k]) / (2 * h))
+            for k, v in enumerate(opts.variables)}
+
+
+def _limit_sensitivities(prob: _NLP, sol: dict[str, Any], scale: float, obj: float,
+                         n_params: int) -> dict[str, dict[str, float]]:
+    """d(objective*)/d(limit) of the binding constraint limits (their multipliers, per unit
+    of the limit)."""
+    out: dict[str, dict[str, float]] = {}
+    lam_lim = -sol["lam_p"][n_params:n_params + prob.n_lim] * scale
     # only binding limits: an inactive one has a zero multiplier (IPOPT's is mu/slack, ~1e-6)
     binding = {info[3] for info, gi in zip(prob.g_info, sol["g"]) if info[3] >= 0 and gi > -1e-6}
     k = 0
     for c in prob.cs:
         for side in (("max",) if c.max is not None else ()) + (("min",) if c.min is not None
                                                                else ()):
-            if k in binding and abs(lam_lim[k]) * (c.max if side == "max" else c.min) > \
-                    1e-9 * max(abs(obj), 1):
-                lim = c.max if side == "max" else c.min
+            lim = c.max if side == "max" else c.min
+            if k in binding and abs(lam_lim[k]) * lim > 1e-9 * max(abs(obj), 1):
                 out[f"limit.{c.name}.{side}"] = {"value": float(lim),
                                                  "dobj_dp": float(lam_lim[k]),
                                                  "elasticity": float(lam_lim[k] * lim / obj)}

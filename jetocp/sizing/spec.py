@@ -128,38 +128,47 @@ def constraints_from_spec(spec: Mapping[str, Any] | Sequence[Constraint] | None,
     for name, tab in spec.items():
         if name == "defaults":
             continue
-        w = f"{where}.{name}"
-        if not isinstance(tab, Mapping):
-            raise InputError(f"{w}: expected a table like {{ quantity = \"jet_velocity_m_s\", "
-                             f"max = 15 }} (or enabled = false)")
-        check_keys(tab, _CONSTRAINT_KEYS, w)
-        enabled = tab.get("enabled", True)
-        if not isinstance(enabled, bool):
-            raise InputError(f"{w}.enabled = {enabled!r}: expected true or false")
-        if not enabled:
-            if name not in base:
-                raise InputError(f"{w}: enabled = false on a constraint that does not exist"
-                                 f"{closest(name, base)} (defaults: {', '.join(base) or 'none'})")
+        c = _constraint_entry(name, tab, base, where)
+        if c is None:
             out.pop(name, None)
-            continue
-        old = base.get(name)
-        quantity = tab.get("quantity", old.quantity if old else None)
-        if quantity is None:
-            raise InputError(f"{w}: missing 'quantity' (one of {', '.join(_QNAMES)})")
-        if not isinstance(quantity, str):
-            raise InputError(f"{w}.quantity = {quantity!r}: expected a quantity name")
-        if "max" in tab or "min" in tab or old is None or quantity != old.quantity:
-            mx, mn = tab.get("max"), tab.get("min")
         else:
-            mx, mn = old.max, old.min
-        ref = tab.get("ref", old.ref if old else "scenario")
-        if not isinstance(ref, str):
-            raise InputError(f"{w}.ref = {ref!r}: expected a string")
-        try:
-            out[name] = Constraint(name, quantity, max=mx, min=mn, ref=ref)
-        except InputError as exc:
-            raise InputError(f"{where}: {exc}") from None
+            out[name] = c
     return list(out.values())
+
+
+def _constraint_entry(name: str, tab: Any, base: Mapping[str, Constraint],
+                      where: str) -> Constraint | None:
+    """One sub-table of [constraints]: the constraint it defines or edits (None: disabled)."""
+    w = f"{where}.{name}"
+    if not isinstance(tab, Mapping):
+        raise InputError(f"{w}: expected a table like {{ quantity = \"jet_velocity_m_s\", "
+                         f"max = 15 }} (or enabled = false)")
+    check_keys(tab, _CONSTRAINT_KEYS, w)
+    enabled = tab.get("enabled", True)
+    if not isinstance(enabled, bool):
+        raise InputError(f"{w}.enabled = {enabled!r}: expected true or false")
+    if not enabled:
+        if name not in base:
+            raise InputError(f"{w}: enabled = false on a constraint that does not exist"
+                             f"{closest(name, base)} (defaults: {', '.join(base) or 'none'})")
+        return None
+    old = base.get(name)
+    quantity = tab.get("quantity", old.quantity if old else None)
+    if quantity is None:
+        raise InputError(f"{w}: missing 'quantity' (one of {', '.join(_QNAMES)})")
+    if not isinstance(quantity, str):
+        raise InputError(f"{w}.quantity = {quantity!r}: expected a quantity name")
+    if "max" in tab or "min" in tab or old is None or quantity != old.quantity:
+        mx, mn = tab.get("max"), tab.get("min")
+    else:
+        mx, mn = old.max, old.min
+    ref = tab.get("ref", old.ref if old else "scenario")
+    if not isinstance(ref, str):
+        raise InputError(f"{w}.ref = {ref!r}: expected a string")
+    try:
+        return Constraint(name, quantity, max=mx, min=mn, ref=ref)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
 
 
 def _unique(cs: Sequence[Constraint], where: str) -> None:
@@ -234,6 +243,7 @@ class Grid:
 
 
 def _axis(spec: Mapping[str, Any], name: str, where: str, default: np.ndarray) -> np.ndarray:
+    """One grid axis [m]: the list ``name``, or ``name_min``/``_max`` with ``_step`` or ``_n``."""
     keys = [k for k in (name, f"{name}_min", f"{name}_max", f"{name}_step", f"{name}_n")
             if k in spec]
     if not keys:
@@ -242,19 +252,7 @@ def _axis(spec: Mapping[str, Any], name: str, where: str, default: np.ndarray) -
         if len(keys) > 1:
             raise InputError(f"{where}: give either {name} (a list) or {name}_min/_max/_step|_n, "
                              f"not both")
-        v = spec[name]
-        if not isinstance(v, (list, tuple)) or any(isinstance(x, bool) or not isinstance(
-                x, (int, float)) for x in v):
-            raise InputError(f"{where}.{name} = {v!r}: expected a list of diameters in m")
-        if len(v) == 0:
-            raise InputError(f"{where}.{name} = []: empty grid")
-        a = np.asarray(v, dtype=float)
-        if not np.all(np.isfinite(a)) or np.any(a <= 0):
-            raise InputError(f"{where}.{name} = {v!r}: diameters must be finite and > 0 m")
-        if a.size > 1 and np.any(np.diff(a) <= 0):
-            raise InputError(f"{where}.{name} = {v!r}: diameters must be strictly increasing "
-                             f"(a descending or repeated list is an inverted grid: sort it)")
-        return a
+        return _axis_list(spec[name], name, where)
     for k in (f"{name}_min", f"{name}_max"):
         if k not in spec:
             raise InputError(f"{where}: missing '{k}' (or give the list {name} = [...])")
@@ -266,27 +264,46 @@ def _axis(spec: Mapping[str, Any], name: str, where: str, default: np.ndarray) -
     if (f"{name}_step" in spec) == (f"{name}_n" in spec):
         raise InputError(f"{where}: give exactly one of {name}_step and {name}_n")
     if f"{name}_step" in spec:
-        step = _num(spec, f"{name}_step", where)
-        if step <= 0:
-            raise InputError(f"{where}.{name}_step = {step!r}: expected a step > 0 m")
-        if hi > lo and step > (hi - lo) * (1 + 1e-12):
-            # lo:step:hi would be the single point lo: the box the user gave would silently
-            # collapse (and with it the NLP's bounds)
-            raise InputError(f"{where}.{name}_step = {step:g} m is wider than the range "
-                             f"{name}_min..{name}_max = {lo:g}..{hi:g} m ({hi - lo:g} m): the "
-                             f"axis would be the single point {lo:g} m; expected a step <= "
-                             f"{hi - lo:g} m (or {name}_min = {name}_max for one diameter)")
-        # MATLAB's lo:step:hi, endpoint included when it falls on the grid (to rounding)
-        n = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9)) + 1
-        if n > 100_000:
-            raise InputError(f"{where}.{name}_step = {step!r}: {n} points on one axis (max 1e5)")
-        return lo + step * np.arange(n)
+        return _axis_step(lo, hi, _num(spec, f"{name}_step", where), name, where)
     n = spec[f"{name}_n"]
     if isinstance(n, bool) or not isinstance(n, int) or n < 1 or n > 100_000:
         raise InputError(f"{where}.{name}_n = {n!r}: expected an integer in [1, 100000]")
     if n == 1 and hi != lo:
         raise InputError(f"{where}.{name}_n = 1 needs {name}_min = {name}_max")
     return np.linspace(lo, hi, n)
+
+
+def _axis_list(v: Any, name: str, where: str) -> np.ndarray:
+    """An axis given as a list of diameters [m]: finite, > 0, strictly increasing."""
+    if not isinstance(v, (list, tuple)) or any(isinstance(x, bool) or not isinstance(
+            x, (int, float)) for x in v):
+        raise InputError(f"{where}.{name} = {v!r}: expected a list of diameters in m")
+    if len(v) == 0:
+        raise InputError(f"{where}.{name} = []: empty grid")
+    a = np.asarray(v, dtype=float)
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise InputError(f"{where}.{name} = {v!r}: diameters must be finite and > 0 m")
+    if a.size > 1 and np.any(np.diff(a) <= 0):
+        raise InputError(f"{where}.{name} = {v!r}: diameters must be strictly increasing "
+                         f"(a descending or repeated list is an inverted grid: sort it)")
+    return a
+
+
+def _axis_step(lo: float, hi: float, step: float, name: str, where: str) -> np.ndarray:
+    """MATLAB's lo:step:hi [m], endpoint included when it falls on the grid (to rounding)."""
+    if step <= 0:
+        raise InputError(f"{where}.{name}_step = {step!r}: expected a step > 0 m")
+    if hi > lo and step > (hi - lo) * (1 + 1e-12):
+        # lo:step:hi would be the single point lo: the box the user gave would silently
+        # collapse (and with it the NLP's bounds)
+        raise InputError(f"{where}.{name}_step = {step:g} m is wider than the range "
+                         f"{name}_min..{name}_max = {lo:g}..{hi:g} m ({hi - lo:g} m): the "
+                         f"axis would be the single point {lo:g} m; expected a step <= "
+                         f"{hi - lo:g} m (or {name}_min = {name}_max for one diameter)")
+    n = int(math.floor((hi - lo) / step * (1 + 1e-12) + 1e-9)) + 1
+    if n > 100_000:
+        raise InputError(f"{where}.{name}_step = {step!r}: {n} points on one axis (max 1e5)")
+    return lo + step * np.arange(n)
 
 
 def _num(tab: Mapping[str, Any], key: str, where: str) -> float:
@@ -397,42 +414,11 @@ def nlp_from_spec(spec: Mapping[str, Any] | NLPOptions | None, grid: Grid,
     else:
         spec = dict(spec or {})
         check_keys(spec, _NLP_KEYS, where)
-        kw: dict[str, Any] = {}
-        if "variables" in spec:
-            v = spec["variables"]
-            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-                raise InputError(f"{where}.variables = {v!r}: expected a list like "
-                                 f"[\"D1\", \"D2\", \"n_nozzles\", \"L\"]")
-            kw["variables"] = tuple(v)
-        for k in ("objective", "aggregate"):
-            if k in spec:
-                if not isinstance(spec[k], str):
-                    raise InputError(f"{where}.{k} = {spec[k]!r}: expected a string")
-                kw[k] = spec[k]
-        for k, lo, hi in (("check_grid_n", 2, 3000), ("max_iter", 1, 100000)):
-            if k in spec:
-                v = spec[k]
-                if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-                    raise InputError(f"{where}.{k} = {v!r}: expected an integer in [{lo}, {hi}]")
-                kw[k] = v
-        if "tol" in spec:
-            t = spec["tol"]
-            if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 < t < 1:
-                raise InputError(f"{where}.tol = {t!r}: expected a number in (0, 1)")
-            kw["tol"] = float(t)
-        if "sensitivities" in spec:
-            if not isinstance(spec["sensitivities"], bool):
-                raise InputError(f"{where}.sensitivities: expected true or false")
-            kw["sensitivities"] = spec["sensitivities"]
-        spec_b = {}
-        for var, key in (("D1", "D1_bounds_m"), ("D2", "D2_bounds_m"),
-                         ("n_nozzles", "n_nozzles_bounds"), ("L", "L_bounds_m")):
-            if key in spec:
-                spec_b[var] = _pair(spec[key], f"{where}.{key}")
-        wide = {}
-        for var, key in (("D1", "wide_box_D1_m"), ("D2", "wide_box_D2_m")):
-            if key in spec:
-                wide[var] = _pair(spec[key], f"{where}.{key}")
+        kw = _nlp_settings(spec, where)
+        spec_b = _bounds_table(spec, where, (("D1", "D1_bounds_m"), ("D2", "D2_bounds_m"),
+                                             ("n_nozzles", "n_nozzles_bounds"),
+                                             ("L", "L_bounds_m")))
+        wide = _bounds_table(spec, where, (("D1", "wide_box_D1_m"), ("D2", "wide_box_D2_m")))
         if wide:
             kw["wide_box"] = {**NLPOptions().wide_box, **wide}
         opts = NLPOptions(**kw)
@@ -441,22 +427,64 @@ def nlp_from_spec(spec: Mapping[str, Any] | NLPOptions | None, grid: Grid,
          "n_nozzles": (1.0, 4.0), "L": (grid.altitude_m + 1.0, 50.0)}
     b.update(spec_b)
     for var in opts.variables:
-        lo, hi = b[var]
-        if var == "n_nozzles" and (lo < 1 or hi > 8):
-            raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: expected within "
-                             f"[1, 8]")
-        if var == "n_nozzles" and math.floor(hi) < lo:
-            raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: contains no whole "
-                             f"number of nozzles")
-        if var == "L" and lo < max(grid.altitudes):
-            raise InputError(f"{where}.L_bounds_m = [{lo:g}, {hi:g}]: a hose shorter than the "
-                             f"hover altitude {max(grid.altitudes):g} m cannot reach the pack: "
-                             f"expected a lower bound >= {max(grid.altitudes):g} m")
+        _check_bounds(var, *b[var], grid, where)
     z0 = 0.0 in (grid.altitudes if opts.aggregate != "design" else grid.altitudes[:1])
     if opts.objective == "weight_ratio" and z0:
         raise InputError(f"{where}.objective = 'weight_ratio': it is +inf at z = 0 m (no water "
                          f"lifted), nothing to minimise there")
     return replace(opts, bounds={v: b[v] for v in opts.variables})
+
+
+def _nlp_settings(spec: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """The [nlp] keys other than bounds, type-checked: NLPOptions keyword arguments."""
+    kw: dict[str, Any] = {}
+    if "variables" in spec:
+        v = spec["variables"]
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            raise InputError(f"{where}.variables = {v!r}: expected a list like "
+                             f"[\"D1\", \"D2\", \"n_nozzles\", \"L\"]")
+        kw["variables"] = tuple(v)
+    for k in ("objective", "aggregate"):
+        if k in spec:
+            if not isinstance(spec[k], str):
+                raise InputError(f"{where}.{k} = {spec[k]!r}: expected a string")
+            kw[k] = spec[k]
+    for k, lo, hi in (("check_grid_n", 2, 3000), ("max_iter", 1, 100000)):
+        if k in spec:
+            v = spec[k]
+            if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+                raise InputError(f"{where}.{k} = {v!r}: expected an integer in [{lo}, {hi}]")
+            kw[k] = v
+    if "tol" in spec:
+        t = spec["tol"]
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 < t < 1:
+            raise InputError(f"{where}.tol = {t!r}: expected a number in (0, 1)")
+        kw["tol"] = float(t)
+    if "sensitivities" in spec:
+        if not isinstance(spec["sensitivities"], bool):
+            raise InputError(f"{where}.sensitivities: expected true or false")
+        kw["sensitivities"] = spec["sensitivities"]
+    return kw
+
+
+def _bounds_table(spec: Mapping[str, Any], where: str,
+                  keys: Sequence[tuple[str, str]]) -> dict[str, tuple[float, float]]:
+    """variable -> (lower, upper) for the (variable, key) pairs given in ``spec``."""
+    return {var: _pair(spec[key], f"{where}.{key}") for var, key in keys if key in spec}
+
+
+def _check_bounds(var: str, lo: float, hi: float, grid: Grid, where: str) -> None:
+    """The bounds of one NLP variable: whole nozzles within [1, 8], a hose that reaches."""
+    if var == "n_nozzles" and (lo < 1 or hi > 8):
+        raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: expected within "
+                         f"[1, 8]")
+    if var == "n_nozzles" and math.floor(hi) < lo:
+        raise InputError(f"{where}.n_nozzles_bounds = [{lo:g}, {hi:g}]: contains no whole "
+                         f"number of nozzles")
+    if var == "L" and lo < max(grid.altitudes):
+        raise InputError(f"{where}.L_bounds_m = [{lo:g}, {hi:g}]: a hose shorter than the "
+                         f"hover altitude {max(grid.altitudes):g} m cannot reach the pack: "
+                         f"expected a lower bound >= {max(grid.altitudes):g} m")
 
 
 def _pair(v: Any, where: str) -> tuple[float, float]:
