@@ -15,11 +15,7 @@ from typing import Any
 from ..cli import add_scenario_args
 from ..errors import InputError
 from ..sizing.sweep import map_sweep
-from ..sizing.scenario import TABLES, SizingScenario, load_sizing_scenario, split_overrides  # noqa: F401
-
-def tables() -> dict[str, Any]:
-    """The scenario tables of the sizing kinds (keys: docs/sizing.md)."""
-    return dict(TABLES)
+from ..sizing.scenario import SizingScenario, load_sizing_scenario
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

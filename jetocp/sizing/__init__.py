@@ -42,5 +42,6 @@ __all__ = [
     "sweep", "size", "evaluate", "point_function", "constraints_from_spec", "grid_from_spec",
     "nlp_from_spec", "THESIS_CHOICE", "FEASIBLE_TOL", "GEOMETRY", "NLP_VARIABLES", "PROSE_CHOICE",
     "GRID_CHECK_TOL", "check_size_memory", "check_sweep_memory", "grid_comparison", "grid_label",
-    "plot_sweep", "map_sweep", "size_memory", "sweep_memory", "SizingScenario", "load_sizing_scenario",
+    "plot_sweep", "map_sweep", "size_memory", "sweep_memory", "SizingScenario",
+    "load_sizing_scenario",
 ]

@@ -69,6 +69,7 @@ def _substitute(p: ca.SX, values: Mapping[str, Any]) -> ca.SX:
     return ca.vertcat(*entries)
 
 
+# cache: building the graph costs ~0.3 s, a hit ~20 µs (measured); evaluate, size, the OCP reuse it
 @functools.lru_cache(maxsize=16)
 def point_function(conv: Conventions) -> ca.Function:
     """``sizing(D1, D2, z, p) -> q``: every quantity of :data:`QUANTITIES` (in that order) at
@@ -105,6 +106,7 @@ _COMPILE_MIN_POINTS = 200_000
 
 
 
+# cache: mapping costs ~0.2 s, compiling to C seconds (measured); sweeps and grid checks reuse it
 @functools.lru_cache(maxsize=16)
 def _mapped(conv: Conventions, chunk: int, compiled: bool) -> tuple[ca.Function, str]:
     """The point Function mapped over ``chunk`` points (z and p broadcast), in CasADi's virtual

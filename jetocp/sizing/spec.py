@@ -233,8 +233,8 @@ class Grid:
 
     def refined(self, n: int) -> "Grid":
         """The same box and altitudes on n × n points."""
-        return Grid(np.linspace(self.D1[0], self.D1[-1], n), np.linspace(self.D2[0], self.D2[-1], n),
-                    self.altitude_m, self.check_altitudes_m)
+        return Grid(np.linspace(self.D1[0], self.D1[-1], n),
+                    np.linspace(self.D2[0], self.D2[-1], n), self.altitude_m, self.check_altitudes_m)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form: the diameters [m], shape and altitudes [m]."""
