@@ -1,0 +1,357 @@
+"""Studies: one scenario over many parameter sets, integrated in mapped CasADi calls, with the
+per-set metrics (stepinfo of chosen signals, energies, domain warnings) and their statistics."""
+from __future__ import annotations
+
+import contextlib
+import copy
+import math
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .. import interrupts
+from ..codegen import compiled
+from ..domain import limit_warnings, trajectory_warnings
+from ..errors import InputError, SolverError
+from ..metrics import stepinfo
+from ..output import Progress
+from ..params import numeric_names
+from ..resources import check_memory
+from ..scenario import Scenario, closest
+from .assemble import System, _fast_call, build_system
+from .events import _first_event
+from .integrate import FIRST_SEGMENT, SEGMENT, Integrator, _advance, initial_modes
+from .run import _system_and_integrator
+from .spec import _options, load_sim_scenario
+
+COMPILE_MIN_SAMPLES = 50  # batches from this size evaluate their metrics' signals in C
+
+
+BATCH_SIGNALS = ("z_m", "v_x_m_s", "v_xy_m_s", "mdot_kg_s", "alpha_deg", "thrust_to_weight",
+                 "pump_power_W", "auv_z_m", "auv_mdot_p_kg_s", "distance_m", "lag_xy_m")
+
+
+
+@dataclass
+class BatchResult:
+    """One scenario over many parameter sets: the sets, per-sample metrics, statistics."""
+
+    scenario: Scenario
+    keys: list[str]
+    values: np.ndarray                      # (N, len(keys))
+    metrics: dict[str, np.ndarray]          # column -> (N,) e.g. 'z_m.max', 'energy.pump_hydraulic_J'
+    stats: dict[str, Any]
+    #: domain warnings over all samples by code (jetocp.domain); per sample: metrics['warnings']
+    warnings: dict[str, int] = field(default_factory=dict)
+
+    def table(self) -> dict[str, Any]:
+        cols: dict[str, Any] = {"sample": np.arange(self.values.shape[0])}
+        for i, k in enumerate(self.keys):
+            cols[k] = self.values[:, i]
+        cols.update(self.metrics)
+        return cols
+
+    def summary(self) -> dict[str, Any]:
+        w = self.metrics.get("warnings", np.zeros(0))
+        out: dict[str, Any] = {"scenario": self.scenario.name, "samples": int(self.values.shape[0]),
+                               "varied": self.keys, "solver": self.stats, "metrics": {},
+                               "warnings": {"total": int(sum(self.warnings.values())),
+                                            "samples_with_warnings": int(np.sum(w > 0)),
+                                            "by_code": dict(self.warnings)}}
+        for k, v in self.metrics.items():
+            v = np.asarray(v, float)
+            f = v[np.isfinite(v)]
+            out["metrics"][k] = ({} if f.size == 0 else {
+                "mean": float(f.mean()), "std": float(f.std()), "min": float(f.min()),
+                "p05": float(np.percentile(f, 5)), "p50": float(np.percentile(f, 50)),
+                "p95": float(np.percentile(f, 95)), "max": float(f.max()),
+                "n_finite": int(f.size)})
+        return out
+
+
+
+def _q_doc_set(doc: dict[str, Any], qname: str, value: float) -> None:
+    """Write block parameter ``qname`` (System.q_names, e.g. 'jetpack.inputs.mdot.limits[0]',
+    'jetpack.inputs.mdot.reference.value') into a scenario document."""
+    parts = qname.split(".")
+    node: Any = doc
+    for i, part in enumerate(parts):
+        m = re.fullmatch(r"(\w+)\[(\d+)\]", part)
+        last = i == len(parts) - 1
+        if m:
+            lst = node.get(m.group(1))
+            if isinstance(lst, list) and int(m.group(2)) < len(lst):
+                lst[int(m.group(2))] = value
+            return
+        nxt = node.get(part) if isinstance(node, dict) else None
+        if last or (not isinstance(nxt, dict) and parts[i + 1:] == ["value"]):
+            node[part] = value       # a plain number stands for {type = "constant", value}
+            return
+        if not isinstance(nxt, dict):
+            node[part] = nxt = {}
+        node = nxt
+
+
+
+def _validate_batch_sets(sc: Scenario, system: System, keys: Sequence[str], PV: np.ndarray,
+                         QV: np.ndarray) -> None:
+    """Validate the varied sets like --set would, naming the sample: parameters through
+    Parameters.override (every set up to 5000, beyond that the extremes of each key and 1000
+    spread sets: a single field's range is violated only at its extremes), block parameters
+    (gains, limits, references, initial states) by loading and building the scenario at the
+    extremes of each varied key (reach of the reference, z >= 0 at the start, N > 0, ...)."""
+    pnames = numeric_names()
+    N = PV.shape[0]
+    pk = [k for k in keys if k in pnames]
+    qk = [k for k in keys if k not in pnames]
+    ext: set[int] = set()
+    for k in keys:
+        col = PV[:, pnames.index(k)] if k in pnames else QV[:, system.q_names.index(k)]
+        ext |= {int(np.argmin(col)), int(np.argmax(col))}
+    if pk:
+        rows = set(range(N)) if N <= 5000 else ext | set(range(0, N, N // 1000))
+        for i in sorted(rows):
+            try:
+                sc.params.override({k: float(PV[i, pnames.index(k)]) for k in pk})
+            except InputError as exc:
+                raise InputError(f"batch sample {i}: {exc}") from None
+    if qk:
+        base = copy.deepcopy(sc.raw)
+        base.pop("_where", None)
+        for i in sorted(ext):
+            doc = copy.deepcopy(base)
+            for k in qk:
+                _q_doc_set(doc, k, float(QV[i, system.q_names.index(k)]))
+            for k in pk:
+                s_, f_ = k.split(".", 1)
+                doc.setdefault("params", {}).setdefault(s_, {})[f_] = float(
+                    PV[i, pnames.index(k)])
+            try:
+                build_system(load_sim_scenario(doc))
+            except InputError as exc:
+                vals = ", ".join(f"{k} = {QV[i, system.q_names.index(k)]:g}" for k in qk)
+                raise InputError(f"batch sample {i} ({vals}): {exc}") from None
+
+
+
+def batch_memory(system: System, n_sets: int, n_samples: int, n_signals: int,
+                 chunk: int = 32) -> float:
+    """Bytes a batch holds at its peak: per set the parameter and block-parameter rows, the
+    initial state, the drawn values and ~6 Python floats per metric column (48 bytes each,
+    lists until the end) plus its statistics dict; one chunk of trajectories and modes
+    (bounded to ~256 MB) and one set's metric signals."""
+    per_set = (8 * (len(system.p_values) + len(system.q_values) + system.nx + 8)
+               + 48 * (6 * n_signals + len(system.energy_names) + 2) + 1000)
+    traj = (min(chunk, n_sets, max(1, int(256e6 // (8 * system.nx * n_samples))))
+            * 8 * n_samples * (2 * system.nx + 4) + 8 * n_samples * n_signals)
+    return float(n_sets) * per_set + traj
+
+
+
+def check_batch_memory(scenario: Scenario | str | Path | Mapping[str, Any],
+                       overrides: Sequence[str] | None, n_sets: int,
+                       signals: Sequence[str] = BATCH_SIGNALS) -> None:
+    """InputError (exit 2) when a batch of ``n_sets`` would not fit in memory: called before
+    the sets are drawn (1e8 sets of 2 keys are 1.6 GB already) and again by simulate_batch."""
+    sc = load_sim_scenario(scenario, overrides)
+    t_end, dt, opts = _options(sc)
+    system, _ = _system_and_integrator(sc, opts)
+    n = int(round(t_end / dt)) + 1
+    want = [s_ for s_ in signals if s_ in system.signal_names]
+    check_memory(batch_memory(system, n_sets, n, len(want)),
+                 f"batch {sc.name}: {n_sets} sets of {n} samples",
+                 "fewer sets (--samples) or a larger [simulation] dt")
+
+
+
+def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
+                   samples: Mapping[str, Sequence[float]], overrides: Sequence[str] | None = None,
+                   *, threads: int = 2, chunk: int = 32, progress: bool = True,
+                   signals: Sequence[str] = BATCH_SIGNALS) -> BatchResult:
+    """Simulate one scenario for many parameter sets in mapped CasADi calls.
+
+    ``samples`` maps a key to N values: a numeric parameter (``jetpack.m_dry``, ``jetpack.kappa``)
+    or any block parameter of the scenario (``jetpack.inputs.mdot.P``, ``jetpack.initial.z``;
+    see ``System.q_names``). The integrator Function is mapped over the samples with
+    ``Function.map(n, "thread", threads)``; a sample with a surface event in a segment is
+    finished serially with the exact event handling of :func:`integrate`. Each set's
+    domain warnings (jetocp.domain) are counted in ``metrics['warnings']``."""
+    sc = load_sim_scenario(scenario, overrides)
+    system = build_system(sc)
+    t_end, dt, opts = _options(sc)
+    integ = Integrator(system, opts)
+    pnames = numeric_names()
+    keys = list(samples)
+    if not keys:
+        raise InputError("batch: no parameter to vary")
+    N = len(samples[keys[0]])
+    if N < 1 or any(len(samples[k]) != N for k in keys):
+        raise InputError("batch: every varied key needs the same number of values (>= 1)")
+    check_batch_memory(sc, None, N, signals)
+    PV = np.tile(system.p_values, (N, 1))
+    QV = np.tile(system.q_values, (N, 1))
+    for k in keys:
+        vals = np.asarray(samples[k], float)
+        if not np.all(np.isfinite(vals)):
+            raise InputError(f"batch: non-finite values for '{k}'")
+        if k in pnames:
+            PV[:, pnames.index(k)] = vals
+        elif k in system.q_names:
+            QV[:, system.q_names.index(k)] = vals
+        else:
+            raise InputError(f"batch: unknown key '{k}'"
+                             f"{closest(k, pnames + system.q_names)} (a parameter "
+                             f"'section.field' or a block parameter of this scenario)")
+    _validate_batch_sets(sc, system, keys, PV, QV)
+    n = int(round(t_end / dt))
+    if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
+        raise InputError(f"[simulation] t_end = {t_end:g} s is not a multiple of dt = {dt:g} s")
+    t = np.linspace(0.0, t_end, n + 1)
+    nx = system.nx
+    X0 = np.array(system.x0_fun.map(N)(PV.T, QV.T)).T
+    stats: dict[str, Any] = {"integrator": opts.method, "rtol": opts.rtol, "atol": opts.atol,
+                             "n_steps": None, "n_rhs_evals": None, "threads": threads,
+                             "serial_segments": 0}
+    per_sample: list[dict[str, Any]] = [{"n_steps": 0, "n_rhs_evals": 0, "impacts": [],
+                                         "liftoffs": [], "segments": 0} for _ in range(N)]
+    # one window over the whole horizon (up to FIRST_SEGMENT samples): the ODE freezes once
+    # a body is past its surface (FREEZE_DEPTH), so a sample that falls back onto the water
+    # costs the mapped call little after its impact, and _advance goes on from the event
+    win = n if n <= FIRST_SEGMENT else SEGMENT
+    windows = [(k, min(n, k + win)) for k in range(0, n, win)]
+    # a chunk's trajectories stay below ~256 MB (1000 sets x 2e6 samples would not fit)
+    chunk = max(1, min(int(chunk), int(256e6 // (8 * nx * (n + 1)))))
+    chunks = [(a, min(N, a + chunk)) for a in range(0, N, chunk)]
+    names = system.signal_names
+    want = [s for s in signals if s in names]
+    sub = system.signal_subset(want).map("signals_sub_map", "serial", n + 1, [1, 2], [])
+    # the metrics' signals cost as much as the integration in CasADi's VM (3.5 ms per Run-4
+    # sample); compiled to C 0.6 ms, bit-identical (gcc ~0.1 s once, cached on disk)
+    stats["signals_eval"] = "casadi-vm"
+    if N >= COMPILE_MIN_SAMPLES:
+        sub, stats["signals_eval"] = compiled(sub, "batch_signals")
+    cols: dict[str, list[float]] = {}
+    maps: dict[tuple[int, int], ca.Function] = {}
+    # Thread map or a serial loop of buffer calls: CasADi's thread map is slower than the loop
+    # when the second core is busy (measured 3.2 against 2.2 ms per Run-4 sample on the shared
+    # machine), so the first two chunks measure both and the faster is used for the rest
+    # (same integrator, same inputs: identical results).
+    mode = "serial" if threads <= 1 or len(chunks) < 3 else "calibrate"
+    timing: dict[str, float] = {}
+    t_int = t_metrics = 0.0
+
+    def run_chunk(a: int, b: int, how: str) -> tuple[np.ndarray, np.ndarray]:
+        m = b - a
+        Xc = np.empty((m, nx, n + 1))
+        Rc = np.zeros((m, 2, n + 1))
+        Xc[:, :, 0] = X0[a:b]
+        rc = np.array([initial_modes(system, X0[i], PV[i], QV[i]) for i in range(a, b)])
+        Rc[:, :, 0] = rc
+        for k, last in windows:
+            w = last - k
+            F = integ.function(w)
+            P = np.hstack([PV[a:b], QV[a:b], rc, np.full((m, 1), t[last] - t[k])])
+            ok = np.ones(m, bool)
+            if how == "thread":
+                key = (w, m)
+                if key not in maps:
+                    maps[key] = F.map(m, "thread", threads)
+                try:
+                    # outputs of the mapped samples are concatenated: (nx, m * w)
+                    Y = _fast_call(maps[key], {0: Xc[:, :, k].T, 2: P.T}, 0)
+                    Xc[:, :, k + 1:last + 1] = Y.reshape(nx, m, w).transpose(1, 0, 2)
+                except RuntimeError:
+                    interrupts.check()
+                    ok[:] = False
+            else:
+                for j in range(m):
+                    try:
+                        Xc[j, :, k + 1:last + 1] = _fast_call(F, {0: Xc[j, :, k], 2: P[j]}, 0)
+                    except RuntimeError:
+                        interrupts.check()
+                        ok[j] = False
+            for j in range(m):
+                i = a + j
+                failed = (not ok[j]) or (not np.all(np.isfinite(Xc[j, :, k + 1:last + 1])))
+                if failed or _first_event(system, Xc[j], t, k, last, rc[j], PV[i],
+                                          QV[i]) is not None:
+                    stats["serial_segments"] += 1
+                    try:
+                        # an event: the mapped samples up to it are kept and checked by
+                        # _advance, which goes on from the event (a failure: from k)
+                        rc[j] = _advance(system, integ, Xc[j], Rc[j], t, k, last, rc[j], PV[i],
+                                         QV[i], per_sample[i], filled=None if failed else last)
+                    except SolverError:
+                        Xc[j, :, k + 1:] = np.nan
+                else:
+                    Rc[j, :, k + 1:last + 1] = rc[j][:, None]
+        return Xc, Rc
+
+    warn_codes: dict[str, int] = {}
+    with (Progress(len(chunks), f"batch {sc.name} x{N}") if progress
+          else contextlib.nullcontext()) as bar:
+        for ci, (a, b) in enumerate(chunks):
+            interrupts.check()
+            how = mode
+            if mode == "calibrate":
+                how = "thread" if ci == 0 else "serial"
+            if how == "thread":
+                # build the mapped Functions first: their construction (~0.1 s for 6000
+                # samples x 32 sets) is a one-off that must not bias the calibration
+                for k, last in windows:
+                    if (last - k, b - a) not in maps:
+                        maps[(last - k, b - a)] = integ.function(last - k).map(
+                            b - a, "thread", threads)
+            tc = time.perf_counter()
+            Xc, Rc = run_chunk(a, b, how)
+            dt_c = time.perf_counter() - tc
+            t_int += dt_c
+            if mode == "calibrate":
+                timing[how] = dt_c / (b - a)
+                if ci == 1:
+                    mode = min(timing, key=timing.get)
+            tm = time.perf_counter()
+            for j in range(b - a):
+                i = a + j
+                warns = limit_warnings(system, PV[i], QV[i])
+                if np.all(np.isfinite(Xc[j])):
+                    warns += trajectory_warnings(system, t, Xc[j], Rc[j], PV[i], QV[i])
+                for w_ in warns:
+                    warn_codes[w_["code"]] = warn_codes.get(w_["code"], 0) + 1
+                cols.setdefault("warnings", []).append(len(warns))
+                if not np.all(np.isfinite(Xc[j])):
+                    for s_ in want:
+                        for mk in ("final", "max", "t_max", "min", "overshoot_pct",
+                                   "settling_time"):
+                            cols.setdefault(f"{s_}.{mk}", []).append(math.nan)
+                    for e in system.energy_names:
+                        cols.setdefault(f"energy.{e}", []).append(math.nan)
+                    continue
+                Yi = _fast_call(sub, {0: Xc[j], 1: PV[i], 2: QV[i], 3: Rc[j]})
+                for jj, s_ in enumerate(want):
+                    info = stepinfo(t, Yi[jj], reference=system.references.get(s_))
+                    for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
+                        cols.setdefault(f"{s_}.{mk}", []).append(info[mk])
+                for e, jj in zip(system.energy_names, system.energy_index):
+                    cols.setdefault(f"energy.{e}", []).append(float(Xc[j, jj, -1]))
+            t_metrics += time.perf_counter() - tm
+            if bar is not None:
+                bar.update(1)
+    stats["wall_time_s"] = t_int
+    stats["metrics_time_s"] = t_metrics
+    stats["parallel"] = (f"thread map x{threads}" if mode == "thread" else "serial loop") + (
+        "" if not timing else " (measured per sample: " + ", ".join(
+            f"{k_} {v * 1e3:.2f} ms" for k_, v in timing.items()) + ")")
+    stats["impacts"] = int(sum(len(s_["impacts"]) for s_ in per_sample))
+    stats["liftoffs"] = int(sum(len(s_["liftoffs"]) for s_ in per_sample))
+    cols["impacts"] = [len(s["impacts"]) for s in per_sample]
+    vals = np.column_stack([PV[:, pnames.index(k)] if k in pnames
+                            else QV[:, system.q_names.index(k)] for k in keys])
+    return BatchResult(scenario=sc, keys=keys, values=vals,
+                       metrics={k: np.asarray(v, float) for k, v in cols.items()}, stats=stats,
+                       warnings=warn_codes)
