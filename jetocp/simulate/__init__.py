@@ -37,6 +37,7 @@ The package follows one path, a module per step::
     assemble.py   plant(s) + control blocks -> one SX ODE (System): signals, limits, surfaces
     integrate.py  CVODES / RK4 over the output grid, segment by segment; steady continuation
     events.py     impacts and lift-offs: found on the samples, located on the integrator
+    reach.py      reach checks of the references against the actuators (steady state)
     result.py     SimResult: signals, energies, summary, CSV, steady state
     run.py        simulate(): scenario -> System (memoised) -> integrate -> SimResult
     plot.py       figures of a SimResult ([plots] tables)

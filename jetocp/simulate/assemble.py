@@ -10,7 +10,6 @@ from typing import Any, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from .. import steady
 from ..control import Blocks, pid, signal_block
 from ..domain import check_initial_state
 from ..errors import InputError
@@ -18,6 +17,7 @@ from ..models import INPUT_NAMES, SPEED_EPS, STATE_NAMES, hydraulic_signals, mod
 from ..params import Parameters, numeric_names
 from ..scenario import Scenario, check_keys
 from .plot import check_plots
+from .reach import _check_auv_follows, _check_reach, _held_levels
 from .spec import _num
 
 SIGNAL_BLOCK = 5000     # output samples per mapped signal evaluation
@@ -27,7 +27,6 @@ FREEZE_DEPTH = 1e-3     # m past the surface at which the ODE of a flying body f
 
 
 FREEZE_WIDTH = 1e-5     # m, width of that (smooth) gate
-
 
 
 def _fast_call(F: ca.Function, inputs: Mapping[int, np.ndarray], out: int = 0,
@@ -55,10 +54,8 @@ def _fast_call(F: ca.Function, inputs: Mapping[int, np.ndarray], out: int = 0,
 ANGLE_INPUTS = {"alpha", "psi", "delta_r", "delta_d"}
 
 
-
 def _pidx(name: str) -> int:
     return numeric_names().index(name)
-
 
 
 @dataclass
@@ -69,7 +66,6 @@ class Surface:
     v_index: int
     side: int
     name: str
-
 
 
 @dataclass
@@ -124,7 +120,16 @@ class System:
                                                                3: R[:, a:b]})
         return out
 
+    def rhs_function(self) -> ca.Function:
+        """(x, p, q, rest) -> dX/dt, built once per system (start check, steady-state rates)."""
+        f = self._maps.get("rhs")
+        if f is None:
+            f = self._maps["rhs"] = ca.Function("rhs0", [self.x, self.p, self.q, self.modes],
+                                                [self.rhs])
+        return f
+
     def _signal_map(self, n: int) -> ca.Function:
+        # memo: a map over n samples is built once per width (~ms each; a run reuses its width)
         F = self._maps.get(n)
         if F is None:
             F = self._maps[n] = self.signals.map("signals_map", "serial", n, [1, 2], [])
@@ -143,12 +148,10 @@ class System:
                            [self.signal_expr[idx]])
 
 
-
 def _col(name: str, unit: str) -> str:
     suffix = {"m": "m", "m/s": "m_s", "kg/s": "kg_s", "deg": "deg", "N": "N", "kg": "kg",
               "m/s^2": "m_s2", "W": "W", "Pa": "Pa", "-": "", "m^3/s": "m3_s", "s": "s"}[unit]
     return f"{name}_{suffix}" if suffix else name
-
 
 
 def _rest_gate(xdot: Any, zi: int, vi: int, modes: ca.SX, k: int) -> Any:
@@ -160,340 +163,445 @@ def _rest_gate(xdot: Any, zi: int, vi: int, modes: ca.SX, k: int) -> Any:
                         for i in range(xdot.numel())])
 
 
+@dataclass
+class _Body:
+    """One body while it is assembled: its model, states, kinematic signals and ODE."""
+
+    name: str                 # "jetpack" or "auv"
+    table: Mapping[str, Any]  # its scenario table
+    where: str                # "<file> [jetpack]", for messages
+    mname: str                # models key, e.g. "jetpack_3d"
+    x: ca.SX
+    x0: list[Any]
+    kin: dict[str, Any]       # state and kinematic symbols by short name (z, v_xy, speed, ...)
+    xdot: Any = None
+
+    @property
+    def snames(self) -> list[str]:
+        return STATE_NAMES[self.mname]
+
+    @property
+    def pre(self) -> str:
+        """Prefix of the body's signal columns: the jetpack's are unprefixed."""
+        return "" if self.name == "jetpack" else "auv_"
+
+
+@dataclass
+class _Wiring:
+    """What the blocks and bodies of one scenario add to the System, collected in build order
+    (the insertion order of ``sig`` is the order of the signal columns)."""
+
+    p: ca.SX
+    t: ca.SX
+    blocks: Blocks
+    modes: ca.SX              # resting flags: 1 = body resting on the surface (jetpack, AUV)
+    params: Parameters
+    allow_unreach: bool
+    sig: dict[str, Any] = field(default_factory=dict)
+    refs: dict[str, float] = field(default_factory=dict)
+    limits: dict[str, tuple[Any, Any]] = field(default_factory=dict)
+    energies: list[tuple[str, Any]] = field(default_factory=list)
+    surfaces: list[tuple[str, int, int, int]] = field(default_factory=list)
+    param_checks: list[Any] = field(default_factory=list)
+    tracked: list[tuple[str, str, str, str, str, int]] = field(default_factory=list)
+    user_limits: list[tuple[str, str, int, int, bool]] = field(default_factory=list)
+    actuator_exprs: list[Any] = field(default_factory=list)
+
+    def check(self, chk: Any) -> None:
+        """Run a check of parameter values now, and again on every memo hit with new values."""
+        chk(self.params)
+        self.param_checks.append(chk)
+
 
 def build_system(sc: Scenario) -> System:
     """Assemble plant(s) and blocks of a scenario into one SX ODE."""
     where = sc.raw.get("_where", "scenario")
-    params = sc.params
-    M = models(params)
-    p = ca.SX.sym("p", len(numeric_names()))
-    t = ca.SX.sym("t")
-    blocks = Blocks()
-    bodies = [b for b in ("jetpack", "auv") if b in sc.tables]
-    if not bodies:
+    present = [b for b in ("jetpack", "auv") if b in sc.tables]
+    if not present:
         raise InputError(f"{where}: no [jetpack] or [auv] table: nothing to simulate")
-    sim = sc.tables.get("simulation", {})
-    allow_unreach = sim.get("allow_unreachable_reference", False)
-    if not isinstance(allow_unreach, bool):
+    allow = sc.tables.get("simulation", {}).get("allow_unreachable_reference", False)
+    if not isinstance(allow, bool):
         raise InputError(f"{where} [simulation].allow_unreachable_reference: expected true/false")
-
+    w = _Wiring(p=ca.SX.sym("p", len(numeric_names())), t=ca.SX.sym("t"), blocks=Blocks(),
+                modes=ca.SX.sym("rest", 2), params=sc.params, allow_unreach=allow)
     # 1) states and kinematic signals of each body (usable by every block)
-    xs: dict[str, ca.SX] = {}
-    x0s: dict[str, list[Any]] = {}
-    names: dict[str, Any] = {"t": t}
-    kin: dict[str, dict[str, Any]] = {}
-    mtype: dict[str, str] = {}
-    for b in bodies:
-        tb = sc.tables[b]
-        bw = f"{where} [{b}]"
-        model = tb.get("model", "3d")
-        if model not in ("1d", "2d", "3d"):
-            raise InputError(f"{bw}.model = {model!r}: expected '1d', '2d' or '3d'")
-        mname = f"{b}_{model}"
-        mtype[b] = mname
-        snames = STATE_NAMES[mname]
-        x = ca.SX.sym(b, len(snames))
-        xs[b] = x
-        init = tb.get("initial", {})
-        if not isinstance(init, Mapping):
-            raise InputError(f"{bw}.initial: expected a table of state values")
-        check_keys(init, snames, f"{bw}.initial")
-        x0s[b] = [blocks.param(f"{b}.initial.{s}", _num(init.get(s, 0.0), f"{bw}.initial.{s}"))
-                  for s in snames]
-        k = {s: x[i] for i, s in enumerate(snames)}
-        if b == "jetpack" and model != "1d" and "z" in init and init["z"] < 0:
-            raise InputError(f"{bw}.initial.z = {init['z']}: below the water: the pack must "
-                             f"start on or above the surface (z >= 0)")
-        if b == "jetpack" and model == "1d" and init.get("z", 0) < 0:
-            raise InputError(f"{bw}.initial.z = {init['z']}: below the water: the pack must "
-                             f"start on or above the surface (z >= 0)")
-        vh = [k[c] for c in ("v_x", "v_y") if c in k]
-        if vh:
-            k["v_xy"] = ca.sqrt(sum(c * c for c in vh) + SPEED_EPS ** 2)
-        if b == "jetpack" and model == "3d":
-            # signed speed along the yaw direction ψ (the v_xy of Eq 6.13): a PID on the
-            # unsigned |v_xy| cannot hold 0 m/s (its error never changes sign)
-            psi = p[_pidx("jetpack.psi")]
-            k["v_fwd"] = k["v_x"] * ca.cos(psi) + k["v_y"] * ca.sin(psi)
-        vall = [k[c] for c in ("v_x", "v_y", "v_z") if c in k]
-        k["speed"] = ca.sqrt(sum(c * c for c in vall) + SPEED_EPS ** 2)
-        kin[b] = k
-        for s, e in k.items():
-            names[f"{b}.{s}"] = e
-    # 2) inputs
-    param_checks: list[Any] = []      # checks of parameter values (re-run on a memo hit)
-    tracked: list[tuple[str, str, str, str, str, int]] = []
-    user_limits: list[tuple[str, str, int, int, bool]] = []
-    actuator_exprs: list[Any] = []
-    sig: dict[str, Any] = {}
-    refs: dict[str, float] = {}
-    limits: dict[str, tuple[Any, Any]] = {}
-    xdots: dict[str, Any] = {}
-    energies: list[tuple[str, Any]] = []
-    surfaces_spec: list[tuple[str, int, int, int]] = []
-    modes = ca.SX.sym("rest", 2)      # 1 = body resting on the surface (jetpack, AUV)
-    for b in bodies:
-        tb = sc.tables[b]
-        bw = f"{where} [{b}]"
-        mname = mtype[b]
-        own = dict(names)
-        own.update(kin[b])
-        inputs = tb.get("inputs", {})
-        if not isinstance(inputs, Mapping):
-            raise InputError(f"{bw}.inputs: expected a table with one entry per plant input")
-        inames = INPUT_NAMES[mname]
-        check_keys(inputs, inames, f"{bw}.inputs")
-        pre = "" if b == "jetpack" else "auv_"
-        us = []
-        for iname in inames:
-            iw = f"{b}.inputs.{iname}"
-            angle = iname in ANGLE_INPUTS
-            lim = _actuator_limits(iname, p)
-            if iname not in inputs:
-                if iname == "psi":
-                    u = p[_pidx("jetpack.psi")]   # 3D yaw defaults to the parameter ψ
-                    us.append(u)
-                    sig[_col(pre + iname, "deg")] = u * 180 / math.pi
-                    continue
-                raise InputError(f"{bw}.inputs: missing required input '{iname}' (a table with "
-                                 f"type = 'pid' or constant/step/ramp/table)")
-            spec = inputs[iname]
-            col = _col(pre + iname, "deg" if angle else "kg/s")
-            if isinstance(spec, Mapping) and spec.get("type") == "pid":
-                terms = pid(spec, iw, t, blocks, own, lim, angle=angle)
-                u = terms.output
-                meas = spec.get("measure")
-                mu = _measure_unit(meas)
-                if mu is not None:
-                    mcol = pre + meas
-                    sig[_col(mcol + "_ref", mu)] = terms.reference
-                    sig[_col(mcol + "_error", mu)] = terms.error
-                    tracked.append((iw, meas, _col(mcol + "_ref", mu), _col(mcol + "_error", mu),
-                                    mu, int(spec.get("error_sign", 1))))
-                    r = spec.get("reference")
-                    rv = r if isinstance(r, (int, float)) and not isinstance(r, bool) else (
-                        r.get("value") if isinstance(r, Mapping) and r.get("type", "constant")
-                        == "constant" else None)
-                    if rv is not None:
-                        refs[_col(mcol, mu)] = float(rv)
-                    if not allow_unreach:
-                        # every level a step/ramp/table reference holds is checked too
-                        for lv in ([rv] if rv is not None else _held_levels(r)):
-                            chk = functools.partial(_check_reach, body=b, mname=mname,
-                                                    meas=meas, ref=float(lv), inputs=inputs,
-                                                    where=iw)
-                            chk(params)
-                            param_checks.append(chk)
-                lkey = "limits_deg" if angle else "limits"
-                if lkey in spec:
-                    user_limits.append((f"{iw}.{lkey}", iname,
-                                        blocks.q_names.index(f"{iw}.{lkey}[0]"),
-                                        blocks.q_names.index(f"{iw}.{lkey}[1]"), angle))
-                    actuator_exprs += [lim[0], lim[1]]
-                s = 180 / math.pi if angle else 1.0
-                sig[_col(pre + iname + "_cmd", "deg" if angle else "kg/s")] = s * terms.unsaturated
-            else:
-                u0 = signal_block(spec, iw, t, blocks, own, angle=angle)
-                u = ca.fmin(ca.fmax(u0, lim[0]), lim[1])
-            us.append(u)
-            limits[col] = lim
-            sig[col] = u * (180 / math.pi if angle else 1.0)
-        u = ca.vertcat(*us)
-        x = xs[b]
+    bodies = [_body_states(b, sc.tables[b], f"{where} [{b}]", w) for b in present]
+    names: dict[str, Any] = {"t": w.t}
+    for body in bodies:
+        names.update({f"{body.name}.{s}": e for s, e in body.kin.items()})
+    kin = {body.name: body.kin for body in bodies}
+    # 2) inputs, then the plant and its signals, body by body
+    M = models(sc.params)
+    for body in bodies:
+        us = _wire_inputs(body, {**names, **body.kin}, w)
         # free-flight RHS; the surface is a mode of the simulator (resting: z, v_z held)
-        f = M.dynamics(mname + "_free" if b == "jetpack" else mname)
-        out = f(x=x, u=u, p=p)
-        xdot = out["xdot"]
-        snames = STATE_NAMES[mname]
-        k = kin[b]
-        for i, s in enumerate(snames):
-            sig[_col(pre + s, "m" if not s.startswith("v_") else "m/s")] = x[i]
-        if "v_xy" in k and mname.endswith("3d"):
-            sig[_col(pre + "v_xy", "m/s")] = k["v_xy"]
-        if "v_fwd" in k:
-            sig[_col(pre + "v_fwd", "m/s")] = k["v_fwd"]
-        if len(snames) > 2:
-            sig[_col(pre + "v_abs", "m/s")] = k["speed"]
-        acc = out["acc"]
-        vnames = [s for s in snames if s.startswith("v_")]
-        g = p[_pidx("env.g")]
-        if b == "jetpack":
-            m = out["m"]
-            for i, s in enumerate(vnames):
-                sig[_col("a_" + s[2:], "m/s^2")] = acc[i]
-                sig[_col("net_force_" + s[2:], "N")] = m * acc[i]
-            if len(vnames) > 1:
-                sig[_col("a_abs", "m/s^2")] = ca.norm_2(acc)
-                sig[_col("net_force", "N")] = m * ca.norm_2(acc)
-            sig["thrust_N"] = out["F_T"]
-            Fj = out["F_jet"]
-            for i, s in enumerate(vnames if len(vnames) > 1 else []):
-                sig[_col("thrust_" + s[2:], "N")] = Fj[i]
-            FD = out["F_D"]
-            if len(vnames) == 2:
-                sig["drag_N"] = FD[0]
-            elif len(vnames) == 3:
-                sig["drag_x_N"], sig["drag_y_N"] = FD[0], FD[1]
-                sig["drag_N"] = sig["drag_xy_N"] = ca.sqrt(FD[0] ** 2 + FD[1] ** 2)
-                # x-y components of Table 6.6 (Eq 6.13)
-                sig["thrust_xy_N"] = ca.sqrt(Fj[0] ** 2 + Fj[1] ** 2)
-                sig["a_xy_m_s2"] = ca.sqrt(acc[0] ** 2 + acc[1] ** 2 + SPEED_EPS ** 2)
-                sig["net_force_xy_N"] = m * sig["a_xy_m_s2"]
-            sig["mass_kg"] = m
-            sig["weight_N"] = m * g
-            sig["thrust_to_weight"] = out["F_T"] / (m * g)
-            mdot = us[0]
-            z = k["z"]
-            v_i = kin["auv"]["speed"] if "auv" in kin else 0
-            h = M.hydraulics(mdot=mdot, z=z, v_i=v_i, p=p)
-            sig["thrust_jet_velocity_m_s"] = out["vj"]
-            hs = hydraulic_signals(h)
-            # beside the AUV's motor, the pump's motor power keeps its owner in the name
-            hs["pump_motor_power_W"] = hs.pop("motor_power_W")
-            sig.update(hs)
-            energies += [("pump_hydraulic_J", h["P_hyd"]), ("pump_motor_J", h["P_motor"])]
-            zi, vi = snames.index("z"), snames.index("v_z")
-            surfaces_spec.append((b, zi, vi, +1))
-            r = modes[len(surfaces_spec) - 1]
-            xdot = _rest_gate(xdot, zi, vi, modes, len(surfaces_spec) - 1)
-            sig["a_z_m_s2"] = (1 - r) * sig["a_z_m_s2"]
-            sig["net_force_z_N"] = (1 - r) * sig["net_force_z_N"]
-            if "a_abs_m_s2" in sig:
-                az = [sig[c] for c in ("a_x_m_s2", "a_y_m_s2", "a_z_m_s2") if c in sig]
-                sig["a_abs_m_s2"] = ca.sqrt(sum(c * c for c in az))
-                sig["net_force_N"] = m * sig["a_abs_m_s2"]
+        f = M.dynamics(body.mname + "_free" if body.name == "jetpack" else body.mname)
+        out = f(x=body.x, u=ca.vertcat(*us), p=w.p)
+        body.xdot = out["xdot"]
+        _state_signals(body, w)
+        if body.name == "jetpack":
+            _jetpack_signals(body, out, w)
+            _pump_signals(M, us[0], body, kin, w)
+            _gate_heave(w.sig, "", _surface(body, w, +1), out["m"])
         else:
-            W, FB = out["W"], out["F_B"]
-            Fp = out["F_prop_xyz"]
-            am = p[_pidx("auv.m")]
-            axes = [s[2:] for s in vnames]
-            for i, ax in enumerate(axes):
-                sig[_col(f"auv_a_{ax}", "m/s^2")] = acc[i]
-                sig[_col(f"auv_net_force_{ax}", "N")] = am * acc[i]
-                sig[_col(f"auv_thrust_{ax}", "N")] = Fp[i]
-                other = (FB - W) if ax == "z" else 0
-                sig[_col(f"auv_drag_{ax}", "N")] = Fp[i] + other - am * acc[i]
-            if "y" in axes:
-                sig["auv_drag_xy_N"] = ca.sqrt(sig["auv_drag_x_N"] ** 2 + sig["auv_drag_y_N"] ** 2)
-                sig["auv_a_xy_m_s2"] = ca.sqrt(acc[0] ** 2 + acc[1] ** 2 + SPEED_EPS ** 2)
-                sig["auv_net_force_xy_N"] = am * sig["auv_a_xy_m_s2"]
-            if len(axes) > 1:
-                sig["auv_a_abs_m_s2"] = ca.norm_2(acc)
-                sig["auv_net_force_N"] = am * sig["auv_a_abs_m_s2"]
-            sig["auv_thrust_N"] = out["F_prop"]
-            sig["auv_buoyancy_N"] = FB
-            sig["auv_weight_N"] = W
-            sig["auv_propeller_power_W"] = out["P_prop"]
-            sig["auv_motor_power_W"] = out["P_motor"]
-            energies += [("auv_propeller_J", out["P_prop"]), ("auv_motor_J", out["P_motor"])]
-            fl = tb.get("float_at_surface", True)
-            if not isinstance(fl, bool):
-                raise InputError(f"{bw}.float_at_surface: expected true/false")
-            z_init = tb.get("initial", {}).get("z", 0.0)
-            if "z" in snames and isinstance(z_init, (int, float)) and z_init > 0:
-                # also without the float: the model has no flight in the air for the AUV
-                raise InputError(f"{bw}.initial.z = {z_init}: above the water: the AUV must "
-                                 f"start on or below the surface (z <= 0)")
-            if fl and "z" in snames:
-                zi, vi = snames.index("z"), snames.index("v_z")
-                surfaces_spec.append((b, zi, vi, -1))
-                r = modes[len(surfaces_spec) - 1]
-                xdot = _rest_gate(xdot, zi, vi, modes, len(surfaces_spec) - 1)
-                sig["auv_a_z_m_s2"] = (1 - r) * sig["auv_a_z_m_s2"]
-                sig["auv_net_force_z_N"] = (1 - r) * sig["auv_net_force_z_N"]
-        xdots[b] = xdot
-    chk = functools.partial(check_initial_state, tables=sc.tables, where=where)
-    chk(params)
-    param_checks.append(chk)
-    if "jetpack" in kin and "auv" in kin and not allow_unreach:
-        chk = functools.partial(_check_auv_follows, tables=sc.tables, where=where)
-        chk(params)
-        param_checks.append(chk)
+            _auv_signals(body, out, w)
+            _auv_surface(body, w)
+    w.check(functools.partial(check_initial_state, tables=sc.tables, where=where))
     if "jetpack" in kin and "auv" in kin:
-        jk, ak = kin["jetpack"], kin["auv"]
-        d = [jk.get(c, 0) - ak.get(c, 0) for c in ("x", "y", "z")]
-        dist = ca.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
-        sig["lag_x_m"], sig["lag_y_m"] = d[0], d[1]
-        sig["lag_xy_m"] = ca.sqrt(d[0] ** 2 + d[1] ** 2)
-        sig["lag_v_x_m_s"] = jk.get("v_x", 0) - ak.get("v_x", 0)
-        sig["lag_v_y_m_s"] = jk.get("v_y", 0) - ak.get("v_y", 0)
-        sig["distance_m"] = dist
-        sig["hose_slack_m"] = p[_pidx("hydraulics.L")] - dist
-    # 3) one ODE: plant states, controller states, energies, time
-    x_names, x_parts, rhs_parts, x0_parts = [], [], [], []
+        if not allow:
+            w.check(functools.partial(_check_auv_follows, tables=sc.tables, where=where))
+        _combined_signals(kin["jetpack"], kin["auv"], w)
+    return _make_system(sc, bodies, w, where)
+
+
+def _body_states(b: str, tb: Mapping[str, Any], bw: str, w: _Wiring) -> _Body:
+    """A body's model, state symbols, initial values (block parameters) and kinematics."""
+    model = tb.get("model", "3d")
+    if model not in ("1d", "2d", "3d"):
+        raise InputError(f"{bw}.model = {model!r}: expected '1d', '2d' or '3d'")
+    mname = f"{b}_{model}"
+    snames = STATE_NAMES[mname]
+    x = ca.SX.sym(b, len(snames))
+    init = tb.get("initial", {})
+    if not isinstance(init, Mapping):
+        raise InputError(f"{bw}.initial: expected a table of state values")
+    check_keys(init, snames, f"{bw}.initial")
+    x0 = [w.blocks.param(f"{b}.initial.{s}", _num(init.get(s, 0.0), f"{bw}.initial.{s}"))
+          for s in snames]
+    if b == "jetpack" and init.get("z", 0) < 0:
+        raise InputError(f"{bw}.initial.z = {init['z']}: below the water: the pack must "
+                         f"start on or above the surface (z >= 0)")
+    k = {s: x[i] for i, s in enumerate(snames)}
+    vh = [k[c] for c in ("v_x", "v_y") if c in k]
+    if vh:
+        k["v_xy"] = ca.sqrt(sum(c * c for c in vh) + SPEED_EPS ** 2)
+    if b == "jetpack" and model == "3d":
+        # signed speed along the yaw direction ψ (the v_xy of Eq 6.13): a PID on the
+        # unsigned |v_xy| cannot hold 0 m/s (its error never changes sign)
+        psi = w.p[_pidx("jetpack.psi")]
+        k["v_fwd"] = k["v_x"] * ca.cos(psi) + k["v_y"] * ca.sin(psi)
+    vall = [k[c] for c in ("v_x", "v_y", "v_z") if c in k]
+    k["speed"] = ca.sqrt(sum(c * c for c in vall) + SPEED_EPS ** 2)
+    return _Body(b, tb, bw, mname, x, x0, k)
+
+
+def _wire_inputs(body: _Body, own: Mapping[str, Any], w: _Wiring) -> list[Any]:
+    """The plant input vector of a body: one block per input (models.INPUT_NAMES order)."""
+    inputs = body.table.get("inputs", {})
+    if not isinstance(inputs, Mapping):
+        raise InputError(f"{body.where}.inputs: expected a table with one entry per plant input")
+    inames = INPUT_NAMES[body.mname]
+    check_keys(inputs, inames, f"{body.where}.inputs")
+    us = []
+    for iname in inames:
+        if iname in inputs:
+            us.append(_wire_input(body, iname, inputs, own, w))
+        elif iname == "psi":
+            u = w.p[_pidx("jetpack.psi")]   # 3D yaw defaults to the parameter ψ
+            us.append(u)
+            w.sig[_col(body.pre + iname, "deg")] = u * 180 / math.pi
+        else:
+            raise InputError(f"{body.where}.inputs: missing required input '{iname}' (a table "
+                             f"with type = 'pid' or constant/step/ramp/table)")
+    return us
+
+
+def _wire_input(body: _Body, iname: str, inputs: Mapping[str, Any], own: Mapping[str, Any],
+                w: _Wiring) -> Any:
+    """One plant input: a PID loop or an open-loop signal, within the actuator's range."""
+    iw = f"{body.name}.inputs.{iname}"
+    angle = iname in ANGLE_INPUTS
+    lim = _actuator_limits(iname, w.p)
+    spec = inputs[iname]
+    if isinstance(spec, Mapping) and spec.get("type") == "pid":
+        u = _wire_pid(body, iname, spec, inputs, own, lim, w)
+    else:
+        u0 = signal_block(spec, iw, w.t, w.blocks, own, angle=angle)
+        u = ca.fmin(ca.fmax(u0, lim[0]), lim[1])
+    col = _col(body.pre + iname, "deg" if angle else "kg/s")
+    w.limits[col] = lim
+    w.sig[col] = u * (180 / math.pi if angle else 1.0)
+    return u
+
+
+def _wire_pid(body: _Body, iname: str, spec: Mapping[str, Any], inputs: Mapping[str, Any],
+              own: Mapping[str, Any], lim: tuple[Any, Any], w: _Wiring) -> Any:
+    """A PID input: its block, tracked reference, user limits and unsaturated command."""
+    iw = f"{body.name}.inputs.{iname}"
+    angle = iname in ANGLE_INPUTS
+    terms = pid(spec, iw, w.t, w.blocks, own, lim, angle=angle)
+    _track(body, spec, terms, inputs, iw, w)
+    lkey = "limits_deg" if angle else "limits"
+    if lkey in spec:
+        w.user_limits.append((f"{iw}.{lkey}", iname, w.blocks.q_names.index(f"{iw}.{lkey}[0]"),
+                              w.blocks.q_names.index(f"{iw}.{lkey}[1]"), angle))
+        w.actuator_exprs += [lim[0], lim[1]]
+    s = 180 / math.pi if angle else 1.0
+    w.sig[_col(body.pre + iname + "_cmd", "deg" if angle else "kg/s")] = s * terms.unsaturated
+    return terms.output
+
+
+def _track(body: _Body, spec: Mapping[str, Any], terms: Any, inputs: Mapping[str, Any],
+           iw: str, w: _Wiring) -> None:
+    """A PID measuring a position or velocity: reference and error signals, the constant
+    reference for the metrics, and the reach checks of every level the reference holds."""
+    meas = spec.get("measure")
+    mu = _measure_unit(meas)
+    if mu is None:
+        return
+    mcol = body.pre + meas
+    ref_col, err_col = _col(mcol + "_ref", mu), _col(mcol + "_error", mu)
+    w.sig[ref_col] = terms.reference
+    w.sig[err_col] = terms.error
+    w.tracked.append((iw, meas, ref_col, err_col, mu, int(spec.get("error_sign", 1))))
+    r = spec.get("reference")
+    rv = _constant_reference(r)
+    if rv is not None:
+        w.refs[_col(mcol, mu)] = float(rv)
+    if w.allow_unreach:
+        return
+    # every level a step/ramp/table reference holds is checked too
+    for lv in ([rv] if rv is not None else _held_levels(r)):
+        w.check(functools.partial(_check_reach, body=body.name, mname=body.mname, meas=meas,
+                                  ref=float(lv), inputs=inputs, where=iw))
+
+
+def _constant_reference(r: Any) -> Any:
+    """The value of a constant reference (a number or {type = "constant", value}), else None."""
+    if isinstance(r, (int, float)) and not isinstance(r, bool):
+        return r
+    if isinstance(r, Mapping) and r.get("type", "constant") == "constant":
+        return r.get("value")
+    return None
+
+
+def _state_signals(body: _Body, w: _Wiring) -> None:
+    """The body's states and derived speeds as signal columns."""
+    k, pre = body.kin, body.pre
+    for i, s in enumerate(body.snames):
+        w.sig[_col(pre + s, "m" if not s.startswith("v_") else "m/s")] = body.x[i]
+    if "v_xy" in k and body.mname.endswith("3d"):
+        w.sig[_col(pre + "v_xy", "m/s")] = k["v_xy"]
+    if "v_fwd" in k:
+        w.sig[_col(pre + "v_fwd", "m/s")] = k["v_fwd"]
+    if len(body.snames) > 2:
+        w.sig[_col(pre + "v_abs", "m/s")] = k["speed"]
+
+
+def _jetpack_signals(body: _Body, out: Mapping[str, Any], w: _Wiring) -> None:
+    """Accelerations, forces (thrust, drag, net force, weight) and mass of the jetpack."""
+    sig, acc, m = w.sig, out["acc"], out["m"]
+    vnames = [s for s in body.snames if s.startswith("v_")]
+    for i, s in enumerate(vnames):
+        sig[_col("a_" + s[2:], "m/s^2")] = acc[i]
+        sig[_col("net_force_" + s[2:], "N")] = m * acc[i]
+    if len(vnames) > 1:
+        sig[_col("a_abs", "m/s^2")] = ca.norm_2(acc)
+        sig[_col("net_force", "N")] = m * ca.norm_2(acc)
+    sig["thrust_N"] = out["F_T"]
+    Fj = out["F_jet"]
+    for i, s in enumerate(vnames if len(vnames) > 1 else []):
+        sig[_col("thrust_" + s[2:], "N")] = Fj[i]
+    FD = out["F_D"]
+    if len(vnames) == 2:
+        sig["drag_N"] = FD[0]
+    elif len(vnames) == 3:
+        sig["drag_x_N"], sig["drag_y_N"] = FD[0], FD[1]
+        sig["drag_N"] = sig["drag_xy_N"] = ca.sqrt(FD[0] ** 2 + FD[1] ** 2)
+        # x-y components of Table 6.6 (Eq 6.13)
+        sig["thrust_xy_N"] = ca.sqrt(Fj[0] ** 2 + Fj[1] ** 2)
+        sig["a_xy_m_s2"] = ca.sqrt(acc[0] ** 2 + acc[1] ** 2 + SPEED_EPS ** 2)
+        sig["net_force_xy_N"] = m * sig["a_xy_m_s2"]
+    g = w.p[_pidx("env.g")]
+    sig["mass_kg"] = m
+    sig["weight_N"] = m * g
+    sig["thrust_to_weight"] = out["F_T"] / (m * g)
+    sig["thrust_jet_velocity_m_s"] = out["vj"]
+
+
+def _pump_signals(M: Any, mdot: Any, body: _Body, kin: Mapping[str, Mapping[str, Any]],
+                  w: _Wiring) -> None:
+    """The hose and pump (hydraulics at the pack's height, fed by the AUV's speed if any)."""
+    v_i = kin["auv"]["speed"] if "auv" in kin else 0
+    h = M.hydraulics(mdot=mdot, z=body.kin["z"], v_i=v_i, p=w.p)
+    hs = hydraulic_signals(h)
+    # beside the AUV's motor, the pump's motor power keeps its owner in the name
+    hs["pump_motor_power_W"] = hs.pop("motor_power_W")
+    w.sig.update(hs)
+    w.energies += [("pump_hydraulic_J", h["P_hyd"]), ("pump_motor_J", h["P_motor"])]
+
+
+def _surface(body: _Body, w: _Wiring, side: int) -> Any:
+    """Give the body a water surface (side +1: z >= 0, -1: z <= 0); returns its resting flag."""
+    zi, vi = body.snames.index("z"), body.snames.index("v_z")
+    w.surfaces.append((body.name, zi, vi, side))
+    k = len(w.surfaces) - 1
+    body.xdot = _rest_gate(body.xdot, zi, vi, w.modes, k)
+    return w.modes[k]
+
+
+def _gate_heave(sig: dict[str, Any], pre: str, r: Any, m: Any = None) -> None:
+    """While resting (r = 1) the heave acceleration and net force are 0 (the water balances)."""
+    for c in (f"{pre}a_z_m_s2", f"{pre}net_force_z_N"):
+        sig[c] = (1 - r) * sig[c]
+    if m is not None and "a_abs_m_s2" in sig:
+        az = [sig[c] for c in ("a_x_m_s2", "a_y_m_s2", "a_z_m_s2") if c in sig]
+        sig["a_abs_m_s2"] = ca.sqrt(sum(c * c for c in az))
+        sig["net_force_N"] = m * sig["a_abs_m_s2"]
+
+
+def _auv_signals(body: _Body, out: Mapping[str, Any], w: _Wiring) -> None:
+    """Accelerations, forces (propeller, drag, buoyancy, weight) and powers of the AUV."""
+    sig, acc = w.sig, out["acc"]
+    W, FB = out["W"], out["F_B"]
+    Fp = out["F_prop_xyz"]
+    am = w.p[_pidx("auv.m")]
+    axes = [s[2:] for s in body.snames if s.startswith("v_")]
+    for i, ax in enumerate(axes):
+        sig[_col(f"auv_a_{ax}", "m/s^2")] = acc[i]
+        sig[_col(f"auv_net_force_{ax}", "N")] = am * acc[i]
+        sig[_col(f"auv_thrust_{ax}", "N")] = Fp[i]
+        other = (FB - W) if ax == "z" else 0
+        sig[_col(f"auv_drag_{ax}", "N")] = Fp[i] + other - am * acc[i]
+    if "y" in axes:
+        sig["auv_drag_xy_N"] = ca.sqrt(sig["auv_drag_x_N"] ** 2 + sig["auv_drag_y_N"] ** 2)
+        sig["auv_a_xy_m_s2"] = ca.sqrt(acc[0] ** 2 + acc[1] ** 2 + SPEED_EPS ** 2)
+        sig["auv_net_force_xy_N"] = am * sig["auv_a_xy_m_s2"]
+    if len(axes) > 1:
+        sig["auv_a_abs_m_s2"] = ca.norm_2(acc)
+        sig["auv_net_force_N"] = am * sig["auv_a_abs_m_s2"]
+    sig["auv_thrust_N"] = out["F_prop"]
+    sig["auv_buoyancy_N"] = FB
+    sig["auv_weight_N"] = W
+    sig["auv_propeller_power_W"] = out["P_prop"]
+    sig["auv_motor_power_W"] = out["P_motor"]
+    w.energies += [("auv_propeller_J", out["P_prop"]), ("auv_motor_J", out["P_motor"])]
+
+
+def _auv_surface(body: _Body, w: _Wiring) -> None:
+    """The AUV floats at the surface (float_at_surface, default true) and starts below it."""
+    fl = body.table.get("float_at_surface", True)
+    if not isinstance(fl, bool):
+        raise InputError(f"{body.where}.float_at_surface: expected true/false")
+    z_init = body.table.get("initial", {}).get("z", 0.0)
+    if "z" in body.snames and isinstance(z_init, (int, float)) and z_init > 0:
+        # also without the float: the model has no flight in the air for the AUV
+        raise InputError(f"{body.where}.initial.z = {z_init}: above the water: the AUV must "
+                         f"start on or below the surface (z <= 0)")
+    if fl and "z" in body.snames:
+        _gate_heave(w.sig, "auv_", _surface(body, w, -1))
+
+
+def _combined_signals(jk: Mapping[str, Any], ak: Mapping[str, Any], w: _Wiring) -> None:
+    """Combined runs: the jetpack's lag behind the AUV, their distance and the hose slack."""
+    sig = w.sig
+    d = [jk.get(c, 0) - ak.get(c, 0) for c in ("x", "y", "z")]
+    dist = ca.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    sig["lag_x_m"], sig["lag_y_m"] = d[0], d[1]
+    sig["lag_xy_m"] = ca.sqrt(d[0] ** 2 + d[1] ** 2)
+    sig["lag_v_x_m_s"] = jk.get("v_x", 0) - ak.get("v_x", 0)
+    sig["lag_v_y_m_s"] = jk.get("v_y", 0) - ak.get("v_y", 0)
+    sig["distance_m"] = dist
+    sig["hose_slack_m"] = w.p[_pidx("hydraulics.L")] - dist
+
+
+@dataclass
+class _Stack:
+    """The stacked ODE: plant states, controller states, energies, time (in that order)."""
+
+    x_names: list[str]
+    X: ca.SX
+    rhs: ca.SX
+    x0: ca.SX
+    e_index: list[int]
+    offset: dict[str, int]       # first state of each body
+
+
+def _stack_ode(bodies: Sequence[_Body], w: _Wiring) -> _Stack:
+    x_names: list[str] = []
+    x_parts, rhs_parts, x0_parts = [], [], []
     offset: dict[str, int] = {}
-    for b in bodies:
-        offset[b] = len(x_names)
-        x_names += [f"{b}.{s}" for s in STATE_NAMES[mtype[b]]]
-        x_parts.append(xs[b])
-        rhs_parts.append(xdots[b])
-        x0_parts += x0s[b]
-    for nm, s, x0, r in zip(blocks.x_names, blocks.x_syms, blocks.x0, blocks.rates):
-        x_names.append(nm)
-        x_parts.append(s)
-        rhs_parts.append(r)
+
+    def add(name: str, x: Any, rate: Any, x0: Any) -> None:
+        x_names.append(name)
+        x_parts.append(x)
+        rhs_parts.append(rate)
         x0_parts.append(x0)
+
+    for body in bodies:
+        offset[body.name] = len(x_names)
+        x_names += [f"{body.name}.{s}" for s in body.snames]
+        x_parts.append(body.x)
+        rhs_parts.append(body.xdot)
+        x0_parts += body.x0
+    blocks = w.blocks
+    for nm, s, x0, r in zip(blocks.x_names, blocks.x_syms, blocks.x0, blocks.rates):
+        add(nm, s, r, x0)
     e_index = []
-    for nm, pw in energies:
+    for nm, pw in w.energies:
         e_index.append(len(x_names))
-        x_names.append(f"energy.{nm}")
-        x_parts.append(ca.SX.sym(nm))
-        rhs_parts.append(pw)
-        x0_parts.append(0)
-    x_names.append("t")
-    x_parts.append(t)
-    rhs_parts.append(1)
-    x0_parts.append(0)
-    X = ca.vertcat(*x_parts)
-    rhs = ca.vertcat(*rhs_parts)
-    q = blocks.q
-    surfaces = [Surface(offset[b] + zi, offset[b] + vi, side, b)
-                for b, zi, vi, side in surfaces_spec]
-    # free heave acceleration of each surface body (with its mode forced to 'flying')
-    acc_free = ca.substitute(ca.vertcat(*[rhs[s_.v_index] for s_ in surfaces]) if surfaces
-                             else ca.SX(0, 1), modes, ca.DM.zeros(2))
-    acc_free_f = ca.Function("acc_free", [X, p, q], [acc_free], ["x", "p", "q"], ["a"])
-    # Freeze the whole ODE once a flying body is more than FREEZE_DEPTH past its surface:
-    # that continuation is never used (the event is located from the sample before it and
-    # the interval redone), and integrating the free flight on below the water was the
-    # largest cost of runs and batch samples with an impact. The gate is exactly 1.0 in
-    # double precision wherever side*z >= -FREEZE_DEPTH + 40*FREEZE_WIDTH (tanh(>= 20) == 1),
-    # so no physical state (side*z >= -1e-9 after projection) is affected.
+        add(f"energy.{nm}", ca.SX.sym(nm), pw, 0)
+    add("t", w.t, 1, 0)
+    return _Stack(x_names, ca.vertcat(*x_parts), ca.vertcat(*rhs_parts), ca.vertcat(*x0_parts),
+                  e_index, offset)
+
+
+def _frozen_below(rhs: ca.SX, X: ca.SX, surfaces: Sequence[Surface], modes: ca.SX) -> ca.SX:
+    """Freeze the whole ODE once a flying body is more than FREEZE_DEPTH past its surface:
+    that continuation is never used (the event is located from the sample before it and
+    the interval redone), and integrating the free flight on below the water was the
+    largest cost of runs and batch samples with an impact. The gate is exactly 1.0 in
+    double precision wherever side*z >= -FREEZE_DEPTH + 40*FREEZE_WIDTH (tanh(>= 20) == 1),
+    so no physical state (side*z >= -1e-9 after projection) is affected."""
     gate = 1
     for k_, s_ in enumerate(surfaces):
         zz = s_.side * X[s_.z_index]
         below = 0.5 * (1 - ca.tanh((zz + FREEZE_DEPTH) / FREEZE_WIDTH))
         gate = gate * (1 - (1 - modes[k_]) * below)
-    rhs = gate * rhs
-    snames = ["t_s"] + list(sig)
+    return gate * rhs
+
+
+def _divergence_hint(params: Parameters) -> str:
+    if params.model.drag_sign != "thesis":
+        return ""
+    return ("the preset's drag convention model.drag_sign = 'thesis' (Eq 6.5 as printed: k v^2 "
+            "without the sign) pushes a body moving in a negative direction faster instead of "
+            "braking it; run it with --set params.model.drag_sign=signed (or the default preset)")
+
+
+def _make_system(sc: Scenario, bodies: Sequence[_Body], w: _Wiring, where: str) -> System:
+    """The System: one ODE, its Functions (signals, x0, limits, free heave acceleration)."""
+    st = _stack_ode(bodies, w)
+    p, q, modes, X = w.p, w.blocks.q, w.modes, st.X
+    surfaces = [Surface(st.offset[b] + zi, st.offset[b] + vi, side, b)
+                for b, zi, vi, side in w.surfaces]
+    # free heave acceleration of each surface body (with its mode forced to 'flying')
+    acc_free = ca.substitute(ca.vertcat(*[st.rhs[s_.v_index] for s_ in surfaces]) if surfaces
+                             else ca.SX(0, 1), modes, ca.DM.zeros(2))
+    acc_free_f = ca.Function("acc_free", [X, p, q], [acc_free], ["x", "p", "q"], ["a"])
+    rhs = _frozen_below(st.rhs, X, surfaces, modes)
+    snames = ["t_s"] + list(w.sig)
     if sc.tables.get("plots") is not None:
         check_plots(sc.tables["plots"], snames, f"{where} [plots]")
-    sig_expr = ca.vertcat(t, *sig.values())
+    sig_expr = ca.vertcat(w.t, *w.sig.values())
     sig_f = ca.Function("signals", [X, p, q, modes], [sig_expr], ["x", "p", "q", "rest"], ["y"])
-    x0_f = ca.Function("x0", [p, q], [ca.vertcat(*x0_parts)], ["p", "q"], ["x0"])
-    qv = np.array(blocks.q_values, dtype=float)
-    pv = params.vector()
-    x0 = np.array(x0_f(pv, qv)).reshape(-1)
+    x0_f = ca.Function("x0", [p, q], [st.x0], ["p", "q"], ["x0"])
+    qv = np.array(w.blocks.q_values, dtype=float)
+    pv = sc.params.vector()
     lim_f = ca.Function("lim", [p, q], [ca.vertcat(*[ca.vertcat(lo, hi) for lo, hi in
-                                                     limits.values()])]) if limits else None
-    lim_names = list(limits)
-    lim_num = _limits_at(lim_f, lim_names, pv, qv)
-    return System(x=X, rhs=rhs, p=p, q=q, x0=x0, x_names=x_names, q_names=list(blocks.q_names),
-                  q_values=qv, p_values=pv, signal_names=snames, signals=sig_f,
-                  surfaces=surfaces, modes=modes, acc_free=acc_free_f, signal_expr=sig_expr,
-                  energy_names=[n for n, _ in energies], energy_index=e_index,
-                  references=refs, limits=lim_num, x0_fun=x0_f,
-                  lim_fun=(lim_f, lim_names), param_checks=param_checks, tracked=tracked,
-                  user_limits=user_limits, actuator_limits=ca.Function(
-                      "actuator_limits", [p], [ca.vertcat(*actuator_exprs)]
-                  ) if actuator_exprs else None,
-                  divergence_hint=(
-                      "the preset's drag convention model.drag_sign = 'thesis' (Eq 6.5 as "
-                      "printed: k v^2 without the sign) pushes a body moving in a negative "
-                      "direction faster instead of braking it; run it with --set "
-                      "params.model.drag_sign=signed (or the default preset)"
-                      if params.model.drag_sign == "thesis" else ""))
-
+                                                     w.limits.values()])]) if w.limits else None
+    lim_names = list(w.limits)
+    return System(x=X, rhs=rhs, p=p, q=q, x0=np.array(x0_f(pv, qv)).reshape(-1),
+                  x_names=st.x_names, q_names=list(w.blocks.q_names), q_values=qv,
+                  p_values=pv, signal_names=snames, signals=sig_f, surfaces=surfaces,
+                  modes=modes, acc_free=acc_free_f, signal_expr=sig_expr,
+                  energy_names=[n for n, _ in w.energies], energy_index=st.e_index,
+                  references=w.refs, limits=_limits_at(lim_f, lim_names, pv, qv), x0_fun=x0_f,
+                  lim_fun=(lim_f, lim_names), param_checks=w.param_checks, tracked=w.tracked,
+                  user_limits=w.user_limits, actuator_limits=ca.Function(
+                      "actuator_limits", [p], [ca.vertcat(*w.actuator_exprs)]
+                  ) if w.actuator_exprs else None,
+                  divergence_hint=_divergence_hint(sc.params))
 
 
 def _limits_at(lim_f: ca.Function | None, names: list[str], pv: np.ndarray,
@@ -509,66 +617,6 @@ def _limits_at(lim_f: ca.Function | None, names: list[str], pv: np.ndarray,
     return out
 
 
-
-def _check_auv_follows(params: Parameters, tables: Mapping[str, Any], where: str) -> None:
-    """Combined runs: the AUV must be able to hold the jetpack's constant cruise velocity
-    (speed reference along the yaw ψ): its trim (steady.auv_cruise, Eq 4.13/4.56-4.58) within
-    the propeller's flow and the thrust direction's ±90 deg. A fixed-heading AUV cannot thrust
-    backwards, and sideways its cross-flow drag is ~10x the axial one: held-out yaws of 60 deg
-    or more lost the jetpack by hundreds of metres (hose 'stretched') without a word."""
-    jp = tables.get("jetpack", {})
-    inputs = jp.get("inputs", {}) if isinstance(jp, Mapping) else {}
-    spec = inputs.get("alpha") if isinstance(inputs, Mapping) else None
-    if not isinstance(spec, Mapping) or spec.get("type") != "pid":
-        return
-    ref = spec.get("reference")
-    if isinstance(ref, Mapping) and ref.get("type", "constant") == "constant":
-        ref = ref.get("value")
-    if isinstance(ref, bool) or not isinstance(ref, (int, float)) or spec.get("measure") not in (
-            "v_fwd", "v_xy", "v_x"):
-        return
-    psi = params.jetpack.psi if jp.get("model", "3d") == "3d" else 0.0
-    ps = inputs.get("psi")
-    if isinstance(ps, Mapping) and ps.get("type", "constant") == "constant" and isinstance(
-            ps.get("value_deg"), (int, float)):
-        psi = math.radians(ps["value_deg"])
-    elif ps is not None:
-        return                      # a yaw that changes: not a constant cruise
-    vx, vy = float(ref) * math.cos(psi), float(ref) * math.sin(psi)
-    if params.model.drag_sign == "thesis" and min(vx, vy) < -1e-9:
-        raise InputError(
-            f"{where} [auv]: following the jetpack's cruise of {ref:g} m/s at yaw "
-            f"{math.degrees(psi):g} deg moves the AUV in a negative direction (v_x = {vx:.3g}, "
-            f"v_y = {vy:.3g} m/s), where the preset's drag convention model.drag_sign = "
-            f"'thesis' (Eq 6.5 as printed: k v^2 without the sign) pushes it faster instead "
-            f"of braking it (the run diverges); use --set params.model.drag_sign=signed or the "
-            f"default preset")
-    trim = steady.auv_cruise(params, vx, vy)
-    need, dr = trim["mdot_p_kg_s"], trim["delta_r_rad"]
-    if need > params.auv.mdot_p_max or abs(dr) > math.pi / 2 + 1e-12:
-        raise InputError(
-            f"{where} [auv]: the AUV cannot follow the jetpack's cruise of {ref:g} m/s at yaw "
-            f"{math.degrees(psi):g} deg — its trim needs {need:.1f} kg/s (auv.mdot_p_max = "
-            f"{params.auv.mdot_p_max:g}) at a thrust direction of {math.degrees(dr):.1f} deg "
-            f"(range -90..90 deg: the AUV keeps its heading and cannot thrust backwards) (set "
-            f"[simulation] allow_unreachable_reference = true to run it anyway)")
-
-
-
-def _held_levels(r: Any) -> list[float]:
-    """Levels a non-constant reference holds for a while (step initial/final, ramp
-    initial/final, table values); expressions are not checked. Types were validated already."""
-    if not isinstance(r, Mapping):
-        return []
-    kind = r.get("type")
-    keys = {"step": ("initial", "final"), "ramp": ("initial", "final")}.get(kind, ())
-    out = [r[k] for k in keys if isinstance(r.get(k), (int, float))]
-    if kind == "table" and isinstance(r.get("value"), list):
-        out += [v for v in r["value"] if isinstance(v, (int, float))]
-    return [float(v) for v in out if not isinstance(v, bool)]
-
-
-
 def _measure_unit(meas: Any) -> str | None:
     if not isinstance(meas, str):
         return None
@@ -579,10 +627,10 @@ def _measure_unit(meas: Any) -> str | None:
     return None
 
 
-
 def _actuator_limits(iname: str, p: ca.SX) -> tuple[Any, Any]:
-    """Physical actuator ranges (plant units). ṁ >= 0: thrust grows with ṁ², so a negative flow
-    would also lift (SPEC §7)."""
+    """Physical actuator ranges (plant units). ṁ >= 0: thrust grows with ṁ² (the thrust equation
+    of the dissertation's Chapter 3), so a negative flow would also lift (docs/simulation.md,
+    "Scenario format")."""
     if iname == "mdot":
         return 0, p[_pidx("hydraulics.mdot_max")]
     if iname == "alpha":
@@ -594,37 +642,3 @@ def _actuator_limits(iname: str, p: ca.SX) -> tuple[Any, Any]:
         return -math.pi, math.pi
     return -math.pi / 2, math.pi / 2          # delta_r, delta_d
 
-
-
-def _check_reach(params: Parameters, body: str, mname: str, meas: str, ref: float,
-                 inputs: Mapping[str, Any], where: str) -> None:
-    """A constant reference the actuators cannot hold in steady state is an input error."""
-    if body != "jetpack":
-        return
-    j, h = params.jetpack, params.hydraulics
-    if meas == "z":
-        if ref < 0:
-            raise InputError(f"{where}.reference = {ref:g} m: below the water surface")
-        need = steady.hover_mdot(params, ref)
-        if need > h.mdot_max:
-            raise InputError(f"{where}.reference = {ref:g} m: outside the actuator's reach — "
-                             f"hovering there needs {need:.1f} kg/s > hydraulics.mdot_max = "
-                             f"{h.mdot_max:g} kg/s (set [simulation] "
-                             f"allow_unreachable_reference = true to run it saturated)")
-        if ref > h.L:
-            raise InputError(f"{where}.reference = {ref:g} m: above the hose length "
-                             f"hydraulics.L = {h.L:g} m — the hose could not reach the pack (set "
-                             f"[simulation] allow_unreachable_reference = true to run it anyway)")
-    elif meas in ("v_x", "v_xy", "v_fwd") and mname != "jetpack_1d" and ref > 0:
-        zr = 10.0
-        mspec = inputs.get("mdot", {})
-        if isinstance(mspec, Mapping) and mspec.get("measure") == "z" and isinstance(
-                mspec.get("reference"), (int, float)):
-            zr = float(mspec["reference"])
-        mdot, alpha = steady.cruise_from_speed(params, zr, ref)
-        if mdot > h.mdot_max or abs(alpha) > j.alpha_max:
-            raise InputError(
-                f"{where}.reference = {ref:g} m/s: outside the actuator's reach — level flight "
-                f"at {zr:g} m needs {mdot:.1f} kg/s (max {h.mdot_max:g}) at alpha "
-                f"{math.degrees(alpha):.1f} deg (max {math.degrees(j.alpha_max):.1f}) (set "
-                f"[simulation] allow_unreachable_reference = true to run it saturated)")

@@ -36,7 +36,6 @@ BATCH_SIGNALS = ("z_m", "v_x_m_s", "v_xy_m_s", "mdot_kg_s", "alpha_deg", "thrust
                  "pump_power_W", "auv_z_m", "auv_mdot_p_kg_s", "distance_m", "lag_xy_m")
 
 
-
 @dataclass
 class BatchResult:
     """One scenario over many parameter sets: the sets, per-sample metrics, statistics."""
@@ -74,7 +73,6 @@ class BatchResult:
         return out
 
 
-
 def _q_doc_set(doc: dict[str, Any], qname: str, value: float) -> None:
     """Write block parameter ``qname`` (System.q_names, e.g. 'jetpack.inputs.mdot.limits[0]',
     'jetpack.inputs.mdot.reference.value') into a scenario document."""
@@ -95,7 +93,6 @@ def _q_doc_set(doc: dict[str, Any], qname: str, value: float) -> None:
         if not isinstance(nxt, dict):
             node[part] = nxt = {}
         node = nxt
-
 
 
 def _validate_batch_sets(sc: Scenario, system: System, keys: Sequence[str], PV: np.ndarray,
@@ -138,7 +135,6 @@ def _validate_batch_sets(sc: Scenario, system: System, keys: Sequence[str], PV: 
                 raise InputError(f"batch sample {i} ({vals}): {exc}") from None
 
 
-
 def batch_memory(system: System, n_sets: int, n_samples: int, n_signals: int,
                  chunk: int = 32) -> float:
     """Bytes a batch holds at its peak: per set the parameter and block-parameter rows, the
@@ -150,7 +146,6 @@ def batch_memory(system: System, n_sets: int, n_samples: int, n_signals: int,
     traj = (min(chunk, n_sets, max(1, int(256e6 // (8 * system.nx * n_samples))))
             * 8 * n_samples * (2 * system.nx + 4) + 8 * n_samples * n_signals)
     return float(n_sets) * per_set + traj
-
 
 
 def check_batch_memory(scenario: Scenario | str | Path | Mapping[str, Any],
@@ -168,7 +163,6 @@ def check_batch_memory(scenario: Scenario | str | Path | Mapping[str, Any],
                  "fewer sets (--samples) or a larger [simulation] dt")
 
 
-
 def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
                    samples: Mapping[str, Sequence[float]], overrides: Sequence[str] | None = None,
                    *, threads: int = 2, chunk: int = 32, progress: bool = True,
@@ -184,15 +178,73 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
     sc = load_sim_scenario(scenario, overrides)
     system = build_system(sc)
     t_end, dt, opts = _options(sc)
-    integ = Integrator(system, opts)
-    pnames = numeric_names()
     keys = list(samples)
+    N = _count_sets(samples, keys)
+    check_batch_memory(sc, None, N, signals)
+    PV, QV = _batch_sets(system, samples, keys, N)
+    _validate_batch_sets(sc, system, keys, PV, QV)
+    n = int(round(t_end / dt))
+    if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
+        raise InputError(f"[simulation] t_end = {t_end:g} s is not a multiple of dt = {dt:g} s")
+    run = _BatchRun(system, Integrator(system, opts), np.linspace(0.0, t_end, n + 1), PV, QV,
+                    threads)
+    run.stats.update({"integrator": opts.method, "rtol": opts.rtol, "atol": opts.atol,
+                      "n_steps": None, "n_rhs_evals": None, "threads": threads,
+                      "serial_segments": 0})
+    # a chunk's trajectories stay below ~256 MB (1000 sets x 2e6 samples would not fit)
+    chunk = max(1, min(int(chunk), int(256e6 // (8 * system.nx * (n + 1)))))
+    chunks = [(a, min(N, a + chunk)) for a in range(0, N, chunk)]
+    metrics = _BatchMetrics(system, run.t, [s for s in signals if s in system.signal_names],
+                            N, run.stats)
+    choice = _Parallel(threads, len(chunks))
+    t_int = t_metrics = 0.0
+    with (Progress(len(chunks), f"batch {sc.name} x{N}") if progress
+          else contextlib.nullcontext()) as bar:
+        for ci, (a, b) in enumerate(chunks):
+            interrupts.check()
+            how = choice.how(ci)
+            if how == "thread":
+                run.build_maps(b - a)
+            tc = time.perf_counter()
+            Xc, Rc = run.chunk(a, b, how)
+            dt_c = time.perf_counter() - tc
+            t_int += dt_c
+            choice.record(ci, how, dt_c / (b - a))
+            tm = time.perf_counter()
+            for j in range(b - a):
+                metrics.add(Xc[j], Rc[j], PV[a + j], QV[a + j])
+            t_metrics += time.perf_counter() - tm
+            if bar is not None:
+                bar.update(1)
+    stats = run.stats
+    stats.update({"wall_time_s": t_int, "metrics_time_s": t_metrics,
+                  "parallel": choice.describe()})
+    stats.update({ev: int(sum(len(s_[ev]) for s_ in run.per_sample))
+                  for ev in ("impacts", "liftoffs")})
+    metrics.cols["impacts"] = [len(s_["impacts"]) for s_ in run.per_sample]
+    pnames = numeric_names()
+    vals = np.column_stack([PV[:, pnames.index(k)] if k in pnames
+                            else QV[:, system.q_names.index(k)] for k in keys])
+    return BatchResult(scenario=sc, keys=keys, values=vals,
+                       metrics={k: np.asarray(v, float) for k, v in metrics.cols.items()},
+                       stats=stats, warnings=metrics.warn_codes)
+
+
+def _count_sets(samples: Mapping[str, Sequence[float]], keys: Sequence[str]) -> int:
+    """The number of parameter sets: every varied key has the same number of values."""
     if not keys:
         raise InputError("batch: no parameter to vary")
     N = len(samples[keys[0]])
     if N < 1 or any(len(samples[k]) != N for k in keys):
         raise InputError("batch: every varied key needs the same number of values (>= 1)")
-    check_batch_memory(sc, None, N, signals)
+    return N
+
+
+def _batch_sets(system: System, samples: Mapping[str, Sequence[float]], keys: Sequence[str],
+                N: int) -> tuple[np.ndarray, np.ndarray]:
+    """(N, n_p) parameter and (N, n_q) block-parameter rows: the scenario's values with the
+    varied keys replaced."""
+    pnames = numeric_names()
     PV = np.tile(system.p_values, (N, 1))
     QV = np.tile(system.q_values, (N, 1))
     for k in keys:
@@ -207,151 +259,166 @@ def simulate_batch(scenario: Scenario | str | Path | Mapping[str, Any],
             raise InputError(f"batch: unknown key '{k}'"
                              f"{closest(k, pnames + system.q_names)} (a parameter "
                              f"'section.field' or a block parameter of this scenario)")
-    _validate_batch_sets(sc, system, keys, PV, QV)
-    n = int(round(t_end / dt))
-    if n < 1 or abs(n * dt - t_end) > 1e-9 * t_end:
-        raise InputError(f"[simulation] t_end = {t_end:g} s is not a multiple of dt = {dt:g} s")
-    t = np.linspace(0.0, t_end, n + 1)
-    nx = system.nx
-    X0 = np.array(system.x0_fun.map(N)(PV.T, QV.T)).T
-    stats: dict[str, Any] = {"integrator": opts.method, "rtol": opts.rtol, "atol": opts.atol,
-                             "n_steps": None, "n_rhs_evals": None, "threads": threads,
-                             "serial_segments": 0}
-    per_sample: list[dict[str, Any]] = [{"n_steps": 0, "n_rhs_evals": 0, "impacts": [],
-                                         "liftoffs": [], "segments": 0} for _ in range(N)]
-    # one window over the whole horizon (up to FIRST_SEGMENT samples): the ODE freezes once
-    # a body is past its surface (FREEZE_DEPTH), so a sample that falls back onto the water
-    # costs the mapped call little after its impact, and _advance goes on from the event
-    win = n if n <= FIRST_SEGMENT else SEGMENT
-    windows = [(k, min(n, k + win)) for k in range(0, n, win)]
-    # a chunk's trajectories stay below ~256 MB (1000 sets x 2e6 samples would not fit)
-    chunk = max(1, min(int(chunk), int(256e6 // (8 * nx * (n + 1)))))
-    chunks = [(a, min(N, a + chunk)) for a in range(0, N, chunk)]
-    names = system.signal_names
-    want = [s for s in signals if s in names]
-    sub = system.signal_subset(want).map("signals_sub_map", "serial", n + 1, [1, 2], [])
-    # the metrics' signals cost as much as the integration in CasADi's VM (3.5 ms per Run-4
-    # sample); compiled to C 0.6 ms, bit-identical (gcc ~0.1 s once, cached on disk)
-    stats["signals_eval"] = "casadi-vm"
-    if N >= COMPILE_MIN_SAMPLES:
-        sub, stats["signals_eval"] = compiled(sub, "batch_signals")
-    cols: dict[str, list[float]] = {}
-    maps: dict[tuple[int, int], ca.Function] = {}
-    # Thread map or a serial loop of buffer calls: CasADi's thread map is slower than the loop
-    # when the second core is busy (measured 3.2 against 2.2 ms per Run-4 sample on the shared
-    # machine), so the first two chunks measure both and the faster is used for the rest
-    # (same integrator, same inputs: identical results).
-    mode = "serial" if threads <= 1 or len(chunks) < 3 else "calibrate"
-    timing: dict[str, float] = {}
-    t_int = t_metrics = 0.0
+    return PV, QV
 
-    def run_chunk(a: int, b: int, how: str) -> tuple[np.ndarray, np.ndarray]:
-        m = b - a
+
+class _Parallel:
+    """Thread map or a serial loop of buffer calls: CasADi's thread map is slower than the loop
+    when the second core is busy (measured 3.2 against 2.2 ms per Run-4 sample on the shared
+    machine), so the first two chunks run one each and the faster is used for the rest (same
+    integrator, same inputs: identical results). Batches of fewer than 3 chunks, or with one
+    thread, run serially."""
+
+    def __init__(self, threads: int, n_chunks: int):
+        self.threads = threads
+        self.mode = "serial" if threads <= 1 or n_chunks < 3 else "calibrate"
+        self.timing: dict[str, float] = {}
+
+    def how(self, ci: int) -> str:
+        if self.mode == "calibrate":
+            return "thread" if ci == 0 else "serial"
+        return self.mode
+
+    def record(self, ci: int, how: str, per_sample_s: float) -> None:
+        if self.mode == "calibrate":
+            self.timing[how] = per_sample_s
+            if ci == 1:
+                self.mode = min(self.timing, key=self.timing.__getitem__)
+
+    def describe(self) -> str:
+        return (f"thread map x{self.threads}" if self.mode == "thread" else "serial loop") + (
+            "" if not self.timing else " (measured per sample: " + ", ".join(
+                f"{k_} {v * 1e3:.2f} ms" for k_, v in self.timing.items()) + ")")
+
+
+class _BatchRun:
+    """The integration of a batch, chunk by chunk of parameter sets, over fixed windows."""
+
+    def __init__(self, system: System, integ: Integrator, t: np.ndarray, PV: np.ndarray,
+                 QV: np.ndarray, threads: int):
+        self.system, self.integ, self.t, self.PV, self.QV = system, integ, t, PV, QV
+        self.threads = threads
+        n = len(t) - 1
+        self.X0 = np.array(system.x0_fun.map(PV.shape[0])(PV.T, QV.T)).T
+        self.stats: dict[str, Any] = {}
+        self.per_sample: list[dict[str, Any]] = [
+            {"n_steps": 0, "n_rhs_evals": 0, "impacts": [], "liftoffs": [], "segments": 0}
+            for _ in range(PV.shape[0])]
+        # one window over the whole horizon (up to FIRST_SEGMENT samples): the ODE freezes once
+        # a body is past its surface (FREEZE_DEPTH), so a sample that falls back onto the water
+        # costs the mapped call little after its impact, and _advance goes on from the event
+        win = n if n <= FIRST_SEGMENT else SEGMENT
+        self.windows = [(k, min(n, k + win)) for k in range(0, n, win)]
+        self.maps: dict[tuple[int, int], ca.Function] = {}   # thread maps by (window, sets)
+
+    def build_maps(self, m: int) -> None:
+        """Build the mapped Functions first: their construction (~0.1 s for 6000 samples x 32
+        sets) is a one-off that must not bias the thread/serial comparison."""
+        for k, last in self.windows:
+            if (last - k, m) not in self.maps:
+                self.maps[(last - k, m)] = self.integ.function(last - k).map(m, "thread",
+                                                                              self.threads)
+
+    def chunk(self, a: int, b: int, how: str) -> tuple[np.ndarray, np.ndarray]:
+        """States (m, nx, n+1) and modes (m, 2, n+1) of the sets a..b-1."""
+        system, PV, QV = self.system, self.PV, self.QV
+        m, nx, n = b - a, system.nx, len(self.t) - 1
         Xc = np.empty((m, nx, n + 1))
         Rc = np.zeros((m, 2, n + 1))
-        Xc[:, :, 0] = X0[a:b]
-        rc = np.array([initial_modes(system, X0[i], PV[i], QV[i]) for i in range(a, b)])
+        Xc[:, :, 0] = self.X0[a:b]
+        rc = np.array([initial_modes(system, self.X0[i], PV[i], QV[i]) for i in range(a, b)])
         Rc[:, :, 0] = rc
-        for k, last in windows:
-            w = last - k
-            F = integ.function(w)
-            P = np.hstack([PV[a:b], QV[a:b], rc, np.full((m, 1), t[last] - t[k])])
-            ok = np.ones(m, bool)
-            if how == "thread":
-                key = (w, m)
-                if key not in maps:
-                    maps[key] = F.map(m, "thread", threads)
-                try:
-                    # outputs of the mapped samples are concatenated: (nx, m * w)
-                    Y = _fast_call(maps[key], {0: Xc[:, :, k].T, 2: P.T}, 0)
-                    Xc[:, :, k + 1:last + 1] = Y.reshape(nx, m, w).transpose(1, 0, 2)
-                except RuntimeError:
-                    interrupts.check()
-                    ok[:] = False
-            else:
-                for j in range(m):
-                    try:
-                        Xc[j, :, k + 1:last + 1] = _fast_call(F, {0: Xc[j, :, k], 2: P[j]}, 0)
-                    except RuntimeError:
-                        interrupts.check()
-                        ok[j] = False
+        for k, last in self.windows:
+            P = np.hstack([PV[a:b], QV[a:b], rc, np.full((m, 1), self.t[last] - self.t[k])])
+            ok = self._window(Xc, P, k, last, how)
             for j in range(m):
-                i = a + j
-                failed = (not ok[j]) or (not np.all(np.isfinite(Xc[j, :, k + 1:last + 1])))
-                if failed or _first_event(system, Xc[j], t, k, last, rc[j], PV[i],
-                                          QV[i]) is not None:
-                    stats["serial_segments"] += 1
-                    try:
-                        # an event: the mapped samples up to it are kept and checked by
-                        # _advance, which goes on from the event (a failure: from k)
-                        rc[j] = _advance(system, integ, Xc[j], Rc[j], t, k, last, rc[j], PV[i],
-                                         QV[i], per_sample[i], filled=None if failed else last)
-                    except SolverError:
-                        Xc[j, :, k + 1:] = np.nan
-                else:
-                    Rc[j, :, k + 1:last + 1] = rc[j][:, None]
+                self._finish(Xc[j], Rc[j], rc, j, a + j, k, last, not ok[j])
         return Xc, Rc
 
-    warn_codes: dict[str, int] = {}
-    with (Progress(len(chunks), f"batch {sc.name} x{N}") if progress
-          else contextlib.nullcontext()) as bar:
-        for ci, (a, b) in enumerate(chunks):
-            interrupts.check()
-            how = mode
-            if mode == "calibrate":
-                how = "thread" if ci == 0 else "serial"
-            if how == "thread":
-                # build the mapped Functions first: their construction (~0.1 s for 6000
-                # samples x 32 sets) is a one-off that must not bias the calibration
-                for k, last in windows:
-                    if (last - k, b - a) not in maps:
-                        maps[(last - k, b - a)] = integ.function(last - k).map(
-                            b - a, "thread", threads)
-            tc = time.perf_counter()
-            Xc, Rc = run_chunk(a, b, how)
-            dt_c = time.perf_counter() - tc
-            t_int += dt_c
-            if mode == "calibrate":
-                timing[how] = dt_c / (b - a)
-                if ci == 1:
-                    mode = min(timing, key=timing.get)
-            tm = time.perf_counter()
-            for j in range(b - a):
-                i = a + j
-                warns = limit_warnings(system, PV[i], QV[i])
-                if np.all(np.isfinite(Xc[j])):
-                    warns += trajectory_warnings(system, t, Xc[j], Rc[j], PV[i], QV[i])
-                for w_ in warns:
-                    warn_codes[w_["code"]] = warn_codes.get(w_["code"], 0) + 1
-                cols.setdefault("warnings", []).append(len(warns))
-                if not np.all(np.isfinite(Xc[j])):
-                    for s_ in want:
-                        for mk in ("final", "max", "t_max", "min", "overshoot_pct",
-                                   "settling_time"):
-                            cols.setdefault(f"{s_}.{mk}", []).append(math.nan)
-                    for e in system.energy_names:
-                        cols.setdefault(f"energy.{e}", []).append(math.nan)
-                    continue
-                Yi = _fast_call(sub, {0: Xc[j], 1: PV[i], 2: QV[i], 3: Rc[j]})
-                for jj, s_ in enumerate(want):
-                    info = stepinfo(t, Yi[jj], reference=system.references.get(s_))
-                    for mk in ("final", "max", "t_max", "min", "overshoot_pct", "settling_time"):
-                        cols.setdefault(f"{s_}.{mk}", []).append(info[mk])
-                for e, jj in zip(system.energy_names, system.energy_index):
-                    cols.setdefault(f"energy.{e}", []).append(float(Xc[j, jj, -1]))
-            t_metrics += time.perf_counter() - tm
-            if bar is not None:
-                bar.update(1)
-    stats["wall_time_s"] = t_int
-    stats["metrics_time_s"] = t_metrics
-    stats["parallel"] = (f"thread map x{threads}" if mode == "thread" else "serial loop") + (
-        "" if not timing else " (measured per sample: " + ", ".join(
-            f"{k_} {v * 1e3:.2f} ms" for k_, v in timing.items()) + ")")
-    stats["impacts"] = int(sum(len(s_["impacts"]) for s_ in per_sample))
-    stats["liftoffs"] = int(sum(len(s_["liftoffs"]) for s_ in per_sample))
-    cols["impacts"] = [len(s["impacts"]) for s in per_sample]
-    vals = np.column_stack([PV[:, pnames.index(k)] if k in pnames
-                            else QV[:, system.q_names.index(k)] for k in keys])
-    return BatchResult(scenario=sc, keys=keys, values=vals,
-                       metrics={k: np.asarray(v, float) for k, v in cols.items()}, stats=stats,
-                       warnings=warn_codes)
+    def _window(self, Xc: np.ndarray, P: np.ndarray, k: int, last: int, how: str) -> np.ndarray:
+        """Integrate every set of the chunk over the window; False where the call failed."""
+        m, nx, w = Xc.shape[0], Xc.shape[1], last - k
+        F = self.integ.function(w)
+        ok = np.ones(m, bool)
+        if how == "thread":
+            key = (w, m)
+            if key not in self.maps:
+                self.maps[key] = F.map(m, "thread", self.threads)
+            try:
+                # outputs of the mapped samples are concatenated: (nx, m * w)
+                Y = _fast_call(self.maps[key], {0: Xc[:, :, k].T, 2: P.T}, 0)
+                Xc[:, :, k + 1:last + 1] = Y.reshape(nx, m, w).transpose(1, 0, 2)
+            except RuntimeError:
+                interrupts.check()
+                ok[:] = False
+            return ok
+        for j in range(m):
+            try:
+                Xc[j, :, k + 1:last + 1] = _fast_call(F, {0: Xc[j, :, k], 2: P[j]}, 0)
+            except RuntimeError:
+                interrupts.check()
+                ok[j] = False
+        return ok
+
+    def _finish(self, Xj: np.ndarray, Rj: np.ndarray, rc: np.ndarray, j: int, i: int, k: int,
+                last: int, call_failed: bool) -> None:
+        """Keep a set's window, or hand it to _advance where it failed or has an event."""
+        system, PV, QV = self.system, self.PV, self.QV
+        failed = call_failed or (not np.all(np.isfinite(Xj[:, k + 1:last + 1])))
+        if not failed and _first_event(system, Xj, self.t, k, last, rc[j], PV[i],
+                                       QV[i]) is None:
+            Rj[:, k + 1:last + 1] = rc[j][:, None]
+            return
+        self.stats["serial_segments"] += 1
+        try:
+            # an event: the mapped samples up to it are kept and checked by _advance, which
+            # goes on from the event (a failure: from k)
+            rc[j] = _advance(system, self.integ, Xj, Rj, self.t, k, last, rc[j], PV[i], QV[i],
+                             self.per_sample[i], filled=None if failed else last)
+        except SolverError:
+            Xj[:, k + 1:] = np.nan
+
+
+class _BatchMetrics:
+    """Per-set metric columns: stepinfo of the chosen signals, final energies, warnings."""
+
+    STEP = ("final", "max", "t_max", "min", "overshoot_pct", "settling_time")
+
+    def __init__(self, system: System, t: np.ndarray, want: Sequence[str], N: int,
+                 stats: dict[str, Any]):
+        self.system, self.t, self.want = system, t, list(want)
+        n = len(t) - 1
+        sub = system.signal_subset(self.want).map("signals_sub_map", "serial", n + 1, [1, 2],
+                                                  [])
+        # the metrics' signals cost as much as the integration in CasADi's VM (3.5 ms per
+        # Run-4 sample); compiled to C 0.6 ms, bit-identical (gcc ~0.1 s once, cached on disk)
+        stats["signals_eval"] = "casadi-vm"
+        if N >= COMPILE_MIN_SAMPLES:
+            sub, stats["signals_eval"] = compiled(sub, "batch_signals")
+        self.sub = sub
+        self.cols: dict[str, list[float]] = {}
+        self.warn_codes: dict[str, int] = {}
+
+    def _put(self, col: str, value: float) -> None:
+        self.cols.setdefault(col, []).append(value)
+
+    def add(self, X: np.ndarray, R: np.ndarray, pv: np.ndarray, qv: np.ndarray) -> None:
+        system, t = self.system, self.t
+        finite = bool(np.all(np.isfinite(X)))
+        warns = limit_warnings(system, pv, qv)
+        if finite:
+            warns += trajectory_warnings(system, t, X, R, pv, qv)
+        for w_ in warns:
+            self.warn_codes[w_["code"]] = self.warn_codes.get(w_["code"], 0) + 1
+        self._put("warnings", len(warns))
+        if not finite:          # a failed set: every metric NaN
+            Y = None
+        else:
+            Y = _fast_call(self.sub, {0: X, 1: pv, 2: qv, 3: R})
+        for jj, s_ in enumerate(self.want):
+            info = (dict.fromkeys(self.STEP, math.nan) if Y is None else
+                    stepinfo(t, Y[jj], reference=system.references.get(s_)))
+            for mk in self.STEP:
+                self._put(f"{s_}.{mk}", info[mk])
+        for e, jj in zip(system.energy_names, system.energy_index):
+            self._put(f"energy.{e}", math.nan if Y is None else float(X[jj, -1]))

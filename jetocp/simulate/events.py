@@ -25,7 +25,6 @@ def _project(system: System, Xs: np.ndarray, rest: np.ndarray) -> None:
             zz[(s.side * zz < 0) & (s.side * zz > -1e-9)] = 0.0
 
 
-
 def _first_event(system: System, X: np.ndarray, t: np.ndarray, k: int, last: int,
                  rest: np.ndarray, pv: np.ndarray, qv: np.ndarray
                  ) -> tuple[int, int, str] | None:
@@ -59,13 +58,12 @@ def _first_event(system: System, X: np.ndarray, t: np.ndarray, k: int, last: int
     return best
 
 
-
 def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, tb: float,
                   pq: np.ndarray, rest: np.ndarray, i: int, kind: str, pv: np.ndarray,
                   qv: np.ndarray, stats: dict[str, Any], _depth: int = 0
                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Locate the event in (ta, tb] by bisection, switch the mode there and integrate on to tb.
-    Returns (state at tb, new modes)."""
+    """Locate the event in (ta, tb] (:func:`_locate`), switch the mode there and integrate on
+    to tb. Returns (state at tb, new modes)."""
     s = system.surfaces[i]
     h = tb - ta
 
@@ -75,44 +73,10 @@ def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, 
             return float(s.side * y[s.z_index])
         return -float(s.side * system.acc_free(y, pv, qv).full().reshape(-1)[i])
 
-    # Illinois (modified regula falsi) on τ ∈ (0, 1]: superlinear on the smooth event function,
-    # bracketing kept, so it never leaves the interval; stops at 1e-10 s.
-    lo, hi = 0.0, 1.0
-    g_lo = g(xa)
-    x_hi = integ.run_safe(xa, pq, rest, h, stats)
-    g_hi = g(x_hi)
-    if g_lo <= 0 and kind == "impact":
-        # a body flying off the surface (z = 0, heave acceleration > 0) that falls back within
-        # the interval: the impact is where z returns to 0, not at its start. Bracket it with
-        # a point of the interval above the surface (found for a held-out Run 4 with
-        # m_dry = 120 kg, which otherwise flew on below the water).
-        for tau in (0.9, 0.75, 0.5, 0.25, 0.1, 1e-2, 1e-3, 1e-4, 1e-6, 1e-8):
-            y = integ.run_safe(xa, pq, rest, tau * h, stats)
-            if g(y) > 0:
-                lo, g_lo = tau, g(y)
-                break
-    no_rise = g_lo <= 0     # already at the event at the start of the interval
-    if no_rise:
-        hi, x_hi = 0.0, xa.copy()
-    side = 0
-    for _ in range(60):
-        if (hi - lo) * h < 1e-10 or g_lo <= 0:
-            break
-        tau = hi - g_hi * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
-        if not lo < tau < hi:
-            tau = 0.5 * (lo + hi)
-        y = integ.run_safe(xa, pq, rest, tau * h, stats)
-        gy = g(y)
-        if gy <= 0:
-            hi, g_hi, x_hi = tau, gy, y
-            if side == -1:
-                g_lo *= 0.5
-            side = -1
-        else:
-            lo, g_lo = tau, gy
-            if side == 1:
-                g_hi *= 0.5
-            side = 1
+    def run(tau: float) -> np.ndarray:
+        return integ.run_safe(xa, pq, rest, tau * h, stats)
+
+    hi, x_hi, no_rise = _locate(g, run, xa, kind, h)
     te = ta + hi * h
     xe = x_hi.copy()
     new = rest.copy()
@@ -139,3 +103,48 @@ def _handle_event(integ: Integrator, system: System, xa: np.ndarray, ta: float, 
                 return _handle_event(integ, system, xe, te, tb, pq, new, k_, "impact", pv, qv,
                                      stats, _depth + 1)
     return xb, new
+
+
+def _locate(g: Any, run: Any, xa: np.ndarray, kind: str, h: float
+            ) -> tuple[float, np.ndarray, bool]:
+    """The event instant τ ∈ [0, 1] of an interval of length h (state ``run(τ)``, event
+    function g > 0 before it): Illinois method (modified regula falsi), superlinear on the smooth
+    event function, bracketing kept, so it never leaves the interval; stops at 1e-10 s.
+    Returns (τ, the state there, whether it was at the event from the start)."""
+    lo, hi = 0.0, 1.0
+    g_lo = g(xa)
+    x_hi = run(1.0)
+    g_hi = g(x_hi)
+    if g_lo <= 0 and kind == "impact":
+        # a body flying off the surface (z = 0, heave acceleration > 0) that falls back within
+        # the interval: the impact is where z returns to 0, not at its start. Bracket it with
+        # a point of the interval above the surface (found for a held-out Run 4 with
+        # m_dry = 120 kg, which otherwise flew on below the water).
+        for tau in (0.9, 0.75, 0.5, 0.25, 0.1, 1e-2, 1e-3, 1e-4, 1e-6, 1e-8):
+            y = run(tau)
+            if g(y) > 0:
+                lo, g_lo = tau, g(y)
+                break
+    no_rise = g_lo <= 0     # already at the event at the start of the interval
+    if no_rise:
+        return 0.0, xa.copy(), True
+    side = 0
+    for _ in range(60):
+        if (hi - lo) * h < 1e-10 or g_lo <= 0:
+            break
+        tau = hi - g_hi * (hi - lo) / (g_hi - g_lo) if g_hi != g_lo else 0.5 * (lo + hi)
+        if not lo < tau < hi:
+            tau = 0.5 * (lo + hi)
+        y = run(tau)
+        gy = g(y)
+        if gy <= 0:
+            hi, g_hi, x_hi = tau, gy, y
+            if side == -1:
+                g_lo *= 0.5
+            side = -1
+        else:
+            lo, g_lo = tau, gy
+            if side == 1:
+                g_hi *= 0.5
+            side = 1
+    return hi, x_hi, False

@@ -35,12 +35,10 @@ REST_SEGMENT = 100      # output samples per integrator call while a body rests
 _CHUNKS = (2000, 1000, 500, 200, 100, 50, 20, 10, 5, 2, 1)
 
 
-
 def _chunk(m: int) -> int:
     """Largest cached segment length <= m: integrators are built for these grid sizes only
     (building a CVODES object per odd remainder would dominate batches with surface events)."""
     return next(c for c in _CHUNKS if c <= m)
-
 
 
 def run_memory(system: System, n_samples: int) -> float:
@@ -51,17 +49,17 @@ def run_memory(system: System, n_samples: int) -> float:
     return RUN_FIXED_BYTES + 8.0 * n_samples * (3 * system.nx + 2 + len(system.signal_names) + 4)
 
 
-
 class Integrator:
     """CasADi integrators of a :class:`System` over τ ∈ [0, 1] with dX/dτ = h f(X): one object
     serves any interval length h (a parameter) and so the full run, the segments between
-    surface events, the event bisection and the mapped batch. Parameters: [p, q, rest, h]."""
+    surface events, the event location and the mapped batch. Parameters: [p, q, rest, h]."""
 
     def __init__(self, system: System, opts: IntegratorOptions):
         self.sys, self.opts = system, opts
         self.h = ca.SX.sym("h")
         self.dae = {"x": system.x, "p": ca.vertcat(system.p, system.q, system.modes, self.h),
                     "ode": self.h * system.rhs}
+        # memo: one CVODES/RK4 object per (grid size, method): building one costs ~12 ms
         self._cache: dict[Any, ca.Function] = {}
 
     def function(self, n_out: int, method: str | None = None) -> ca.Function:
@@ -120,10 +118,8 @@ class Integrator:
             return np.array(res["xf"]).reshape(-1)
 
 
-
 class _IntegratorFailure(Exception):
     pass
-
 
 
 def initial_modes(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.ndarray) -> np.ndarray:
@@ -136,13 +132,12 @@ def initial_modes(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.ndarray
     return rest
 
 
-
 def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
               p_values: np.ndarray | None = None, q_values: np.ndarray | None = None,
               x0: np.ndarray | None = None, integ: Integrator | None = None,
               progress: str | None = None) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
     """Integrate a system on the output grid 0, dt, ..., t_end with the water surface handled
-    as modes: an impact (a flying body reaching z = 0) is located by bisection and resets the
+    as modes: an impact (a flying body reaching z = 0) is located by the Illinois method and resets the
     heave velocity to 0; a resting body lifts off exactly when its free heave acceleration
     turns positive (thrust > weight for the jetpack).
 
@@ -178,15 +173,10 @@ def integrate(system: System, t_end: float, dt: float, opts: IntegratorOptions,
     return t, X, stats
 
 
-
 def _check_finite_start(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.ndarray) -> None:
     """A right-hand side that is not finite at t = 0 (e.g. a reference 'sqrt(-1)', a 0/0 in an
     expression) is bad input, not an integrator failure: name the signals that are not finite."""
-    f = system._maps.get("rhs")
-    if f is None:
-        f = system._maps["rhs"] = ca.Function("rhs0", [system.x, system.p, system.q,
-                                                       system.modes], [system.rhs])
-    r0 = f(x0, pv, qv, np.zeros(2)).full().ravel()
+    r0 = system.rhs_function()(x0, pv, qv, np.zeros(2)).full().ravel()
     if np.all(np.isfinite(r0)):
         return
     y0 = system.eval_signals(x0[:, None], pv, qv, np.zeros((2, 1)))[:, 0]
@@ -195,7 +185,6 @@ def _check_finite_start(system: System, x0: np.ndarray, pv: np.ndarray, qv: np.n
     raise InputError(f"at t = 0 the model is not finite: d/dt of {', '.join(bad_x[:4])}"
                      + (f"; signals {', '.join(bad_s[:6])}" if bad_s else "")
                      + " — check the references, expressions and initial values")
-
 
 
 def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, t: np.ndarray,
@@ -258,7 +247,6 @@ def _advance(system: System, integ: "Integrator", X: np.ndarray, R: np.ndarray, 
     return rest
 
 
-
 def _segment(k: int, n: int, n_run: int, rest: np.ndarray) -> int:
     """Output samples of the next integrator call from sample k (window end n, run length
     n_run): a cached size, so that no CVODES object is built per odd remainder.
@@ -276,7 +264,6 @@ def _segment(k: int, n: int, n_run: int, rest: np.ndarray) -> int:
     if n_run <= FIRST_SEGMENT and (k == 0 and r == n_run or r <= n_run <= r + max(50, r // 4)):
         return n_run
     return _chunk(min(r, SEGMENT))
-
 
 
 def _after_failure(system: System, integ: "Integrator", X: np.ndarray, t: np.ndarray, k: int,
@@ -297,16 +284,13 @@ def _after_failure(system: System, integ: "Integrator", X: np.ndarray, t: np.nda
     return j
 
 
-
 def _add_stats(stats: dict[str, Any], st: dict[str, Any]) -> None:
     stats["n_steps"] += int(st.get("nsteps", 0) or 0)
     stats["n_rhs_evals"] += int(st.get("nfevals", 0) or 0)
 
 
-
 def _partial(t: np.ndarray, X: np.ndarray, k: int) -> dict[str, Any]:
     return {"t": t[:k], "x": X[:, :k]}
-
 
 
 def _locate_failure(integ: Integrator, X: np.ndarray, t: np.ndarray, k: int, n: int,
@@ -327,7 +311,6 @@ def _locate_failure(integ: Integrator, X: np.ndarray, t: np.ndarray, k: int, n: 
     return SolverError(f"integrator ({integ.opts.method}) failed between t = {t[j]:.6g} s and "
                        f"{t[min(j + 1, n)]:.6g} s: {reason} (try [simulation] rtol/atol, "
                        f"max_num_steps, or integrator = 'rk4')", _partial(t, X, j + 1))
-
 
 
 def _continue(system: System, pv: np.ndarray, qv: np.ndarray, x: np.ndarray, t_more: float,

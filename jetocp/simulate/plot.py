@@ -17,7 +17,6 @@ _LABELS = {"m": "m", "m_s": "m/s", "kg_s": "kg/s", "deg": "deg", "N": "N", "kg":
            "m_s2": "m/s²", "W": "W", "Pa": "Pa", "m3_s": "m³/s", "J": "J"}
 
 
-
 def axis_label(col: str) -> str:
     """'v_z_m_s' -> 'v_z [m/s]' (unit from the column-name suffix)."""
     for suf in sorted(_LABELS, key=len, reverse=True):
@@ -26,13 +25,11 @@ def axis_label(col: str) -> str:
     return f"{col} [-]"
 
 
-
 def _default_plots(res: SimResult) -> dict[str, dict[str, Any]]:
     keys = [k for k in ("z_m", "x_m", "y_m", "v_x_m_s", "v_y_m_s", "v_z_m_s", "mdot_kg_s",
                         "alpha_deg", "thrust_N", "auv_z_m", "auv_v_xy_m_s", "auv_mdot_p_kg_s",
                         "distance_m") if k in res.signals]
     return {"overview": {"title": res.scenario.description or res.name, "signals": keys}}
-
 
 
 def check_plots(specs: Any, signal_names: Sequence[str], where: str) -> None:
@@ -67,7 +64,6 @@ def check_plots(specs: Any, signal_names: Sequence[str], where: str) -> None:
             if h_.get("panel") not in signal_names:
                 raise InputError(f"{w}.hline: unknown signal '{h_.get('panel')}'"
                                  f"{closest(str(h_.get('panel')), signal_names)}")
-
 
 
 def plot_result(res: SimResult, out_dir: str | Path | None = None) -> list[Path]:

@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-import casadi as ca
 import numpy as np
 
 from ..domain import limit_warnings, trajectory_warnings
@@ -47,7 +46,6 @@ class LazySignals(Mapping):
 
     def copy(self) -> dict[str, np.ndarray]:
         return dict(self._d())
-
 
 
 @dataclass
@@ -93,11 +91,7 @@ class SimResult:
         x, rest, done, impacts, reason = _continue(system, pv, qv, x0, t_more, tol,
                                                    max(opts.max_num_steps, 100000), budget)
         y = system.eval_signals(x[:, None], pv, qv, rest[:, None])[:, 0]
-        f = system._maps.get("rhs")
-        if f is None:
-            f = system._maps["rhs"] = ca.Function("rhs0", [system.x, system.p, system.q,
-                                                           system.modes], [system.rhs])
-        rate = f(x, pv, qv, rest).full().ravel()
+        rate = system.rhs_function()(x, pv, qv, rest).full().ravel()
         free = {"x", "y", "t"}
         idx = [i for i, n in enumerate(system.x_names)
                if not n.startswith("energy.") and n.split(".")[-1] not in free]
@@ -146,6 +140,7 @@ class SimResult:
         }
 
     def _steady_summary(self) -> dict[str, Any]:
+        # memo: summary() called again (write, CLI) does not re-run the continuation (<= 2 s)
         cached = self.__dict__.get("_steady_cache")
         if cached is not None:
             return cached
@@ -194,7 +189,6 @@ class SimResult:
             if figures:
                 self.plot(tmp)
         return Path(out_dir)
-
 
 
 def result_from_states(system: System, sc: Scenario, t: np.ndarray, X: np.ndarray,

@@ -48,8 +48,8 @@ def simulate(scenario: Scenario | str | Path | Mapping[str, Any],
     return result_from_states(system, sc, t, X, stats)
 
 
+# memo: the SX graph and CVODES objects of a scenario's structure (~4 ms and more per rebuild)
 _SYSTEM_CACHE: dict[str, tuple[System, Integrator]] = {}
-
 
 
 def _system_and_integrator(sc: Scenario, opts: IntegratorOptions) -> tuple[System, Integrator]:

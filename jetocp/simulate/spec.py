@@ -39,8 +39,8 @@ STEADY_T_MORE = 600.0   # s the steady-state continuation integrates on after th
 STEADY_BUDGET_S = 2.0   # s of wall clock it may take by default
 
 
+# memo: a scenario file re-run unchanged (validate, notebooks, batch checks) is parsed once
 _TOML_CACHE: dict[tuple[str, int, int], dict[str, Any]] = {}
-
 
 
 def _load_toml_cached(path: str | Path) -> dict[str, Any]:
@@ -57,7 +57,6 @@ def _load_toml_cached(path: str | Path) -> dict[str, Any]:
             _TOML_CACHE.clear()
         _TOML_CACHE[key] = doc
     return copy.deepcopy(doc)
-
 
 
 def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
@@ -95,7 +94,6 @@ def load_sim_scenario(source: Scenario | str | Path | Mapping[str, Any],
     if path is not None:
         _rename_where(sc, str(path))
     return sc
-
 
 
 def _located(exc: InputError, path: Path | None) -> InputError:
@@ -147,17 +145,14 @@ def _located(exc: InputError, path: Path | None) -> InputError:
     return InputError(msg)
 
 
-
 def _rename_where(sc: Scenario, where: str) -> None:
     sc.raw["_where"] = where
-
 
 
 def _num(v: Any, where: str) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise InputError(f"{where} = {v!r}: wrong type, expected a finite number")
     return float(v)
-
 
 
 @dataclass
@@ -167,7 +162,6 @@ class IntegratorOptions:
     atol: float = 1e-8
     rk4_steps: int = 10
     max_num_steps: int = 100000
-
 
 
 def _options(sc: Scenario) -> tuple[float, float, IntegratorOptions]:
@@ -201,7 +195,6 @@ def _options(sc: Scenario) -> tuple[float, float, IntegratorOptions]:
     return t_end, dt, o
 
 
-
 def _steady_options(sc: Scenario) -> tuple[bool, float]:
     """[simulation] steady_state (true/false) and steady_state_budget_s (wall clock, s)."""
     where = f"{sc.raw.get('_where', 'scenario')} [simulation]"
@@ -212,7 +205,6 @@ def _steady_options(sc: Scenario) -> tuple[bool, float]:
     budget = get_number(sim, "steady_state_budget_s", where, STEADY_BUDGET_S, lo=0,
                         lo_open=True, hi=3600, unit="s")
     return on, budget
-
 
 
 def _dt_hint(t_end: float, dt: float) -> str:
