@@ -38,6 +38,7 @@ The package follows one path, a module per step::
     integrate.py  CVODES / RK4 over the output grid, segment by segment; steady continuation
     events.py     impacts and lift-offs: found on the samples, located on the integrator
     reach.py      reach checks of the references against the actuators (steady state)
+    signals.py    the signal columns of each body (states, forces, pump, lag)
     result.py     SimResult: signals, energies, summary, CSV, steady state
     run.py        simulate(): scenario -> System (memoised) -> integrate -> SimResult
     plot.py       figures of a SimResult ([plots] tables)
