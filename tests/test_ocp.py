@@ -376,7 +376,7 @@ def test_default_preset_near_zero_flow_is_well_defined(monkeypatch):
     must stay defined there: the default preset's Colebrook friction was NaN below Re ≈ 1 (now
     laminar below Re 2300 in jetocp.models); the NLP's flow floor guards any correlation that
     is undefined at mdot_min."""
-    import jetocp.ocp as ocp_mod
+    import jetocp.ocp.conditions as ocp_mod      # flow_floor and the models it calls
     from jetocp.models import models
     D = default()
     spec = OCPSpec(minimise="mixed", time_price=20e3, mdot_rate_max=200.0)
