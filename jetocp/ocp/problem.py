@@ -17,7 +17,9 @@ from ..params import Parameters, numeric_names
 from .conditions import _boundary, check_feasible, flow_floor, sizing_at_hover
 from .model import _augmented, _model_dim, _pidx
 from .result import OCPResult
+from .layout import WEIGHT_NAMES, Layout, nlp_parameters
 from .spec import CodesignSpec, OCPSpec, Transcription, _SIZING_Q, _SIZING_ROWS
+from .transcription import Rows, collocation, shooting
 from .verify import _target, resimulate, settling_time
 
 
@@ -91,8 +93,19 @@ def check_ocp_memory(spec: OCPSpec, tr: Transcription, codesign: CodesignSpec | 
     return one + beside
 
 
-#: Collocation of degree <= 2: z_c − z_min >= −θ·((z_k − z_min) + (z_k+1 − z_min)) (_build).
-Z_COLL_THETA = 0.5
+def _rate_limits(spec: OCPSpec, nu: int) -> np.ndarray:
+    """|rate| limits of the controls (ṁ, α, ψ rates: as many as the model has inputs)."""
+    return np.array([spec.mdot_rate_max, spec.alpha_rate_max, spec.psi_rate_max][:nu])
+
+
+def _sizing_bounds(params: Parameters, spec: OCPSpec, cd: CodesignSpec
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of the 'sizing' rows: the CodesignSpec limits in the order of _SIZING_ROWS."""
+    lims = [(-np.inf, cd.jet_velocity_max), (-np.inf, cd.hose_velocity_max),
+            (cd.weight_ratio_min, np.inf), (-np.inf, cd.pressure_abs_max),
+            (cd.reynolds_min, np.inf)]
+    sc = np.array([r[1] for r in _SIZING_ROWS])
+    return np.array([lo for lo, _ in lims]) / sc, np.array([hi for _, hi in lims]) / sc
 
 
 class TrajectoryProblem:
@@ -155,152 +168,95 @@ class TrajectoryProblem:
         S = ca.MX if (cvodes or tr.expand == "mx") else ca.SX
         nx, nu, N = len(mdl.state_names), len(mdl.control_names), tr.N
         xs, us, Ts = self._scales()
-        self._xs, self._us, self._Ts = xs, us, Ts
+        lay = self.layout = Layout(nx=nx, nu=nu, N=N,
+                                   d=tr.degree if tr.method == "collocation" else 0,
+                                   x_scale=xs, u_scale=us, T_scale=Ts,
+                                   D_scale=np.array([0.1] * (2 if self.codesign else 0)))
         np_ = len(numeric_names())
-        d = tr.degree if tr.method == "collocation" else 0
-        Xs = S.sym("X", nx, N + 1)
-        Us = S.sym("U", nu, N)
-        Xcs = S.sym("Xc", nx, d * N) if d else S(nx, 0)
-        Tv = S.sym("T")
-        design_names = ["D1", "D2"] if self.codesign is not None else []
-        self._dscale = np.array([0.1] * len(design_names))
-        Dv = S.sym("D", len(design_names))
+        Tv, Xs, Us, Xcs, Dv, w = lay.symbols(S)
         Pm = S.sym("p", np_)
-        # (energy weight, time weight [J/s], 3D cruise heading [rad]): numbers a re-solve changes
-        W = S.sym("wts", 3)
+        W = S.sym("wts", len(WEIGHT_NAMES))
         p_used = Pm
-        if design_names:
+        if lay.nd:
             parts = [Pm[i] for i in range(np_)]
-            parts[_pidx("jetpack.D1")] = Dv[0] * self._dscale[0]
-            parts[_pidx("jetpack.D2")] = Dv[1] * self._dscale[1]
+            parts[_pidx("jetpack.D1")] = Dv[0] * lay.D_scale[0]
+            parts[_pidx("jetpack.D2")] = Dv[1] * lay.D_scale[1]
             p_used = ca.vertcat(*parts)
-        xsD, usD = ca.DM(xs), ca.DM(us)
-        X = Xs * ca.repmat(xsD, 1, N + 1)
-        U = Us * ca.repmat(usD, 1, N)
+        X = Xs * ca.repmat(ca.DM(xs), 1, N + 1)
+        U = Us * ca.repmat(ca.DM(us), 1, N)
         T = Tv * Ts
         h = T / N
-        g_blocks: list[tuple[str, Any]] = []
         # power is scaled so the energy quadrature is O(1)
         P_ref = float(steady.hover_point(self.params, max(spec.z_f, spec.z0))["pump_power_W"])
         self._E_ref = P_ref * Ts
         self._P_ref = P_ref
-        xa, ua, pa = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", np_)
-        # one expression for the dynamics and the pump power, with the subexpressions they
-        # share (the hydraulics) merged: a smaller graph at every collocation point / RK4 stage,
-        # so nlpsol's derivative generation and every evaluation are cheaper
-        f_aug = ca.Function("faug", [xa, ua, pa], [ca.cse(ca.vertcat(mdl.f(xa, ua, pa),
-                                                                     mdl.power(xa, pa) / P_ref))])
+        f_aug = self._dynamics_and_power(nx, nu, np_, P_ref)
         if tr.method == "multiple_shooting":
-            F = self._interval_map(f_aug, nx, nu, np_, N, cvodes)
-            xn, q = F(X[:, :N], U, ca.repmat(h, 1, N), ca.repmat(p_used, 1, N))
-            gaps = (Xs[:, 1:] - xn / ca.repmat(xsD, 1, N))
-            g_blocks.append(("dynamics", ca.vec(gaps)))
-            E_scaled = ca.sum2(q)
+            rows, E_scaled = shooting(f_aug, tr, lay, Xs, X, U, h, p_used, np_, cvodes)
         else:
-            tau = np.append(0, ca.collocation_points(d, tr.scheme))
-            C = np.zeros((d + 1, d + 1))
-            Dc = np.zeros(d + 1)
-            B = np.zeros(d + 1)
-            for j in range(d + 1):
-                pj = np.poly1d([1.0])
-                for r in range(d + 1):
-                    if r != j:
-                        pj = np.convolve(pj, np.poly1d([1, -tau[r]])) / (tau[j] - tau[r])
-                pj = np.poly1d(pj)
-                Dc[j] = pj(1.0)
-                dp = np.polyder(pj)
-                for r in range(d + 1):
-                    C[j, r] = dp(tau[r])
-                B[j] = np.polyint(pj)(1.0)
-            Xc = Xcs * ca.repmat(xsD, 1, d * N)
-            fm = f_aug.map(d * N)
-            Ucol = ca.repmat(U, d, 1)
-            Ucol = ca.reshape(Ucol, nu, d * N)
-            fc = fm(Xc, Ucol, ca.repmat(p_used, 1, d * N))
-            # collocation equations, in scaled states: Σ_r C[r,j] X_r = h f(X_j)
-            coll = []
-            q_all = fc[nx, :]
-            Xnext = Dc[0] * Xs[:, :N]
-            for j in range(1, d + 1):
-                cols = slice(j - 1, d * N, d)
-                acc_ = C[0, j] * Xs[:, :N]
-                for r in range(1, d + 1):
-                    acc_ = acc_ + C[r, j] * Xcs[:, slice(r - 1, d * N, d)]
-                coll.append(acc_ - ca.repmat(h, nx, N) * fc[:nx, cols] / ca.repmat(xsD, 1, N))
-                Xnext = Xnext + Dc[j] * Xcs[:, cols]
-            g_blocks.append(("collocation", ca.vec(ca.vertcat(*coll))))
-            g_blocks.append(("continuity", ca.vec(Xs[:, 1:] - Xnext)))
-            if d <= 2:
-                # Degree <= 2: the altitude bound at the collocation points is relaxed in
-                # proportion to the height of the interval's nodes above z_min (exact at the
-                # nodes):  z_c − z_min >= −θ·((z_k − z_min) + (z_k+1 − z_min)).
-                # A quadratic cannot follow a lift-off from rest (z ~ t³): it dips below z(0)
-                # at the first collocation point (z(τ1) = k τ1² (1/2 − τ2) < 0), so the exact
-                # bound delayed the take-off by a whole interval (+0.35 % energy with Legendre,
-                # +0.63 % with Radau at N = 100). A wait on the surface (both nodes at z_min)
-                # keeps the exact bound. Degree >= 3 represents the cubic and keeps the plain
-                # bound (relaxing it there lets the optimum dip under the surface between the
-                # nodes, where the free-flight mass m(z) is lighter, and made fixed-T waits
-                # degenerate). The re-simulation, with the water surface, checks between nodes.
-                iz = mdl.iz
-                zk = ca.reshape(ca.repmat(Xs[iz, :N], d, 1), 1, d * N)
-                zk1 = ca.reshape(ca.repmat(Xs[iz, 1:], d, 1), 1, d * N)
-                g_blocks.append(("altitude_collocation",
-                                 ca.vec(Xcs[iz, :] + Z_COLL_THETA * (zk + zk1))))
-            # energy quadrature on the collocation points alone: their own interpolatory rule
-            # (Gauss or Radau weights). Interpolating through τ = 0 too (weights B) would drop
-            # B[0], which is zero for Legendre and for Radau with d >= 2 but 1/2 for Radau d = 1
-            # (implicit Euler): it halved the energy there.
-            Bq = np.zeros(d)
-            for j in range(d):
-                lj = np.poly1d([1.0])
-                for r in range(d):
-                    if r != j:
-                        lj = np.poly1d(np.convolve(lj, np.poly1d([1, -tau[r + 1]]))
-                                       / (tau[j + 1] - tau[r + 1]))
-                Bq[j] = np.polyint(lj)(1.0)
-            Bw = np.tile(Bq, N)
-            E_scaled = h * ca.mtimes(q_all, ca.DM(Bw))
-        # boundary equilibria
+            rows, E_scaled = collocation(f_aug, tr, lay, Xs, Xcs, U, h, p_used, mdl.iz,
+                                         float(xs[mdl.iz]))
+        rows += self._equilibrium_rows(X, p_used, W)
+        rows += self._path_rows(X, p_used, P_ref)
+        if lay.nd:
+            rows.append(self._sizing_rows(Dv, X, p_used))
+        E = E_scaled * P_ref
+        J = (W[0] * E + W[1] * T) / self._E_ref
+        self._rows = rows
+        self._nlp = {"x": w, "f": J, "g": ca.vertcat(*[r.expr for r in rows]),
+                     "p": ca.vertcat(Pm, W)}
+        self._aux = ca.Function("aux", [w, ca.vertcat(Pm, W)], [E, T, p_used])
+        self._make_solver("primary")
+
+    def _dynamics_and_power(self, nx: int, nu: int, np_: int, P_ref: float) -> ca.Function:
+        """(x, u, p) -> [xdot; P/P_ref]: one expression for the dynamics and the pump power,
+        with the subexpressions they share (the hydraulics) merged: a smaller graph at every
+        collocation point / RK4 stage, so nlpsol's derivative generation and every evaluation
+        are cheaper."""
+        mdl = self.model
+        xa, ua, pa = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("p", np_)
+        return ca.Function("faug", [xa, ua, pa], [ca.cse(ca.vertcat(mdl.f(xa, ua, pa),
+                                                                     mdl.power(xa, pa) / P_ref))])
+
+    def _equilibrium_rows(self, X: Any, p_used: Any, W: Any) -> list[Rows]:
+        """The accelerations that vanish at the start and at the end (equalities)."""
+        spec, mdl, g = self.spec, self.model, self.params.env.g
         b = _boundary(self.params, spec)
         acc0 = mdl.acc(X[:, 0], p_used)
-        accf = mdl.acc(X[:, N], p_used)
-        g0 = ca.vertcat(*[acc0[i] for i in b.eq0]) / self.params.env.g
+        accf = mdl.acc(X[:, self.layout.N], p_used)
+        g0 = ca.vertcat(*[acc0[i] for i in b.eq0]) / g
         if spec.end == "cruise" and _model_dim(spec.model) == 3:
             # along-track and vertical balance at the heading (an NLP parameter, so a re-solve
             # with another heading_f stays consistent; see _boundary)
             c, s_ = ca.cos(W[2]), ca.sin(W[2])
-            gf = ca.vertcat(c * accf[0] + s_ * accf[1], accf[2]) / self.params.env.g
+            gf = ca.vertcat(c * accf[0] + s_ * accf[1], accf[2]) / g
         else:
-            gf = ca.mtimes(ca.DM(b.eqf_dir), accf) / self.params.env.g
-        g_blocks.append(("start_equilibrium", g0))
-        g_blocks.append(("end_equilibrium", gf))
-        hydm = mdl.hyd.map(N + 1)
+            gf = ca.mtimes(ca.DM(b.eqf_dir), accf) / g
+        return [Rows("start_equilibrium", g0), Rows("end_equilibrium", gf)]
+
+    def _path_rows(self, X: Any, p_used: Any, P_ref: float) -> list[Rows]:
+        """The optional path limits on the jet velocity and the pump power, at every node."""
+        spec, N = self.spec, self.layout.N
+        rows: list[Rows] = []
+        hydm = self.model.hyd.map(N + 1)
         if math.isfinite(spec.jet_velocity_max) or math.isfinite(spec.power_max):
             hy = hydm(X, ca.repmat(p_used, 1, N + 1))
         if math.isfinite(spec.jet_velocity_max):
-            g_blocks.append(("jet_velocity", ca.vec(hy[0]) / 10.0))
+            rows.append(Rows("jet_velocity", ca.vec(hy[0]) / 10.0,
+                             lambda params, s, cd: (-np.inf, s.jet_velocity_max / 10.0)))
         if math.isfinite(spec.power_max):
-            g_blocks.append(("pump_power", ca.vec(hy[4]) / P_ref))
-        if design_names:
-            # the sizing module's own hover quantities (one definition of the Chapter-5
-            # conditions), at the final altitude of the chosen D1, D2
-            q = sizing.point_function(self.params.model)(Dv[0] * self._dscale[0],
-                                                          Dv[1] * self._dscale[1],
-                                                          X[mdl.iz, N], p_used)
-            g_blocks.append(("sizing", ca.vertcat(*[q[_SIZING_Q.index(n)] / sc
-                                                    for n, sc in _SIZING_ROWS])))
-        E = E_scaled * P_ref
-        J = (W[0] * E + W[1] * T) / self._E_ref
-        w = ca.vertcat(Tv, ca.vec(Xs), ca.vec(Us), ca.vec(Xcs), Dv)
-        g = ca.vertcat(*[gb for _, gb in g_blocks])
-        self._g_blocks = [(n, gb.shape[0]) for n, gb in g_blocks]
-        self._nlp = {"x": w, "f": J, "g": g, "p": ca.vertcat(Pm, W)}
-        self._aux = ca.Function("aux", [w, ca.vertcat(Pm, W)], [E, T, p_used])
-        self._shapes = dict(nx=nx, nu=nu, N=N, d=d, nd=len(design_names))
-        self._design_names = design_names
-        self._boundary_cache = b
-        self._make_solver("primary")
+            rows.append(Rows("pump_power", ca.vec(hy[4]) / P_ref,
+                             lambda params, s, cd: (-np.inf, s.power_max / P_ref)))
+        return rows
+
+    def _sizing_rows(self, Dv: Any, X: Any, p_used: Any) -> Rows:
+        """The Chapter-5 conditions at the final hover of the chosen D1, D2: the sizing
+        module's own hover quantities (one definition of them)."""
+        sc = self.layout.D_scale
+        q = sizing.point_function(self.params.model)(Dv[0] * sc[0], Dv[1] * sc[1],
+                                                      X[self.model.iz, self.layout.N], p_used)
+        return Rows("sizing", ca.vertcat(*[q[_SIZING_Q.index(n)] / s for n, s in _SIZING_ROWS]),
+                    _sizing_bounds)
 
     def _active_design(self, params: Parameters, spec: OCPSpec, cd: CodesignSpec,
                        D: np.ndarray) -> tuple[list[str], dict[str, float]]:
@@ -318,35 +274,6 @@ class TrajectoryProblem:
                   ("D2 lower bound", D[1], cd.D2_min), ("D2 upper bound", D[1], cd.D2_max)]
         active = [n for n, v, lim in checks if abs(v - lim) <= 1e-6 * max(abs(lim), 1e-12)]
         return active, s
-
-    def _interval_map(self, f_aug: ca.Function, nx: int, nu: int, np_: int, N: int,
-                      cvodes: bool) -> ca.Function:
-        """One multiple-shooting interval (x, u, h, p) -> (x_next, ∫P/P_ref dt), mapped over N."""
-        tr = self.tr
-        x, u, hh, p = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("h"), \
-            ca.SX.sym("p", np_)
-        if cvodes:
-            xq = f_aug(x, u, p)
-            dae = {"x": x, "p": ca.vertcat(u, hh, p), "ode": hh * xq[:nx], "quad": hh * xq[nx]}
-            I = ca.integrator("I", "cvodes", dae, 0.0, 1.0,
-                              {"abstol": 1e-10, "reltol": 1e-10})
-            xm, um, hm, pm = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("h"), \
-                ca.MX.sym("p", np_)
-            r = I(x0=xm, p=ca.vertcat(um, hm, pm))
-            F1 = ca.Function("F", [xm, um, hm, pm], [r["xf"], r["qf"]])
-            return F1.map(N)
-        M = tr.substeps
-        dt = hh / M
-        xk, q = x, 0
-        for _ in range(M):
-            k1 = f_aug(xk, u, p)
-            k2 = f_aug(xk + dt / 2 * k1[:nx], u, p)
-            k3 = f_aug(xk + dt / 2 * k2[:nx], u, p)
-            k4 = f_aug(xk + dt * k3[:nx], u, p)
-            step = dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            xk = xk + step[:nx]
-            q = q + step[nx]
-        return ca.Function("F", [x, u, hh, p], [xk, q]).map(N)
 
     def _make_solver(self, kind: str) -> Any:
         """'primary': IPOPT set up for warm starts (primal-dual start, small barrier parameter),
@@ -378,11 +305,34 @@ class TrajectoryProblem:
     # -- numbers --------------------------------------------------------------------------
     def _bounds(self, params: Parameters, spec: OCPSpec, cd: CodesignSpec | None
                 ) -> dict[str, np.ndarray]:
-        sh = self._shapes
-        nx, nu, N, d, nd = sh["nx"], sh["nu"], sh["N"], sh["d"], sh["nd"]
+        """The solver's numeric inputs for these numbers: lbx, ubx, lbg, ubg and p."""
+        lay, names = self.layout, self.model.state_names
+        lo, hi = self._state_box(params, spec)
+        ulim = _rate_limits(spec, lay.nu)
+        b = _boundary(params, spec)
+        Xlo = np.tile(lo[:, None], (1, lay.N + 1))
+        Xhi = np.tile(hi[:, None], (1, lay.N + 1))
+        for arr in (Xlo, Xhi):
+            m0, mf = ~np.isnan(b.x0), ~np.isnan(b.xf)
+            arr[m0, 0] = b.x0[m0]
+            arr[mf, lay.N] = b.xf[mf]
+        # degree <= 2: z >= z_min at the collocation points is the row block
+        # 'altitude_collocation' (see transcription.collocation) instead of a bound
+        lo_c = lo.copy()
+        if any(r.name == "altitude_collocation" for r in self._rows):
+            lo_c[names.index("z")] = -np.inf
+        D_lo, D_hi = ([cd.D1_min, cd.D2_min], [cd.D1_max, cd.D2_max]) if lay.nd else ((), ())
+        lbg, ubg = zip(*(r.numeric_bounds(params, spec, cd) for r in self._rows))
+        return dict(lbx=lay.pack(spec.T_min, Xlo, -ulim, lo_c, D_lo),
+                    ubx=lay.pack(spec.T_max, Xhi, ulim, hi, D_hi),
+                    lbg=np.concatenate(lbg), ubg=np.concatenate(ubg),
+                    p=nlp_parameters(params, spec, *self._weights(spec)))
+
+    def _state_box(self, params: Parameters, spec: OCPSpec) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper bounds of every state, at every node."""
         names = self.model.state_names
-        lo = np.full(nx, -np.inf)
-        hi = np.full(nx, np.inf)
+        lo = np.full(len(names), -np.inf)
+        hi = np.full(len(names), np.inf)
         for i, n in enumerate(names):
             if n == "z":
                 # the pack cannot fly above the hose length (no overshoot past it either)
@@ -393,63 +343,20 @@ class TrajectoryProblem:
                 lo[i], hi[i] = flow_floor(params, spec), spec.mdot_max
             elif n == "alpha":
                 lo[i], hi[i] = -spec.alpha_max, spec.alpha_max
-        ulim = np.array([spec.mdot_rate_max, spec.alpha_rate_max, spec.psi_rate_max][:nu])
-        b = _boundary(params, spec)
-        Xlo = np.tile(lo[:, None], (1, N + 1))
-        Xhi = np.tile(hi[:, None], (1, N + 1))
-        for arr in (Xlo, Xhi):
-            m0, mf = ~np.isnan(b.x0), ~np.isnan(b.xf)
-            arr[m0, 0] = b.x0[m0]
-            arr[mf, N] = b.xf[mf]
-        xs, us = self._xs, self._us
-        # degree <= 2: z >= z_min at the collocation points is the row block
-        # 'altitude_collocation' (see _build) instead of a bound
-        lo_c = lo.copy()
-        if any(name == "altitude_collocation" for name, _ in self._g_blocks):
-            lo_c[names.index("z")] = -np.inf
-        lbx = [np.array([spec.T_min / self._Ts]), (Xlo / xs[:, None]).ravel(order="F"),
-               np.tile(-ulim / us, N), np.tile(lo_c / xs, d * N)]
-        ubx = [np.array([spec.T_max / self._Ts]), (Xhi / xs[:, None]).ravel(order="F"),
-               np.tile(ulim / us, N), np.tile(hi / xs, d * N)]
-        if nd:
-            lbx.append(np.array([cd.D1_min, cd.D2_min]) / self._dscale)
-            ubx.append(np.array([cd.D1_max, cd.D2_max]) / self._dscale)
-        lbg, ubg = [], []
-        for name, n in self._g_blocks:
-            if name == "jet_velocity":
-                lbg.append(np.full(n, -np.inf))
-                ubg.append(np.full(n, spec.jet_velocity_max / 10.0))
-            elif name == "altitude_collocation":
-                iz = self.model.iz
-                lbg.append(np.full(n, spec.z_min * (1 + 2 * Z_COLL_THETA) / self._xs[iz]))
-                ubg.append(np.full(n, np.inf))
-            elif name == "pump_power":
-                lbg.append(np.full(n, -np.inf))
-                ubg.append(np.full(n, spec.power_max / self._P_ref))
-            elif name == "sizing":
-                lims = [(-np.inf, cd.jet_velocity_max), (-np.inf, cd.hose_velocity_max),
-                        (cd.weight_ratio_min, np.inf), (-np.inf, cd.pressure_abs_max),
-                        (cd.reynolds_min, np.inf)]
-                sc = np.array([r[1] for r in _SIZING_ROWS])
-                lbg.append(np.array([lo for lo, _ in lims]) / sc)
-                ubg.append(np.array([hi for _, hi in lims]) / sc)
-            else:
-                lbg.append(np.zeros(n))
-                ubg.append(np.zeros(n))
+        return lo, hi
+
+    def _weights(self, spec: OCPSpec) -> tuple[float, float]:
+        """(energy weight, time weight [J/s]) of the objective W0·E + W1·T."""
         if spec.minimise == "energy":
-            wts = [1.0, 0.0]
-        elif spec.minimise == "time":
-            wts = [0.0, self._E_ref / self._Ts]
-        else:
-            wts = [1.0, spec.time_price]
-        wts.append(spec.heading_f)
-        return dict(lbx=np.concatenate(lbx), ubx=np.concatenate(ubx), lbg=np.concatenate(lbg),
-                    ubg=np.concatenate(ubg), p=np.concatenate([params.vector(), wts]))
+            return 1.0, 0.0
+        if spec.minimise == "time":
+            return 0.0, self._E_ref / self.layout.T_scale
+        return 1.0, spec.time_price
 
     def _guess(self, params: Parameters, spec: OCPSpec, cd: CodesignSpec | None,
                sim: Any = None) -> np.ndarray:
-        sh = self._shapes
-        nx, nu, N, d, nd = sh["nx"], sh["nu"], sh["N"], sh["d"], sh["nd"]
+        lay = self.layout
+        nx, nu, N, d = lay.nx, lay.nu, lay.N, lay.d
         b = _boundary(params, spec)
         T = float(np.clip(spec.T_guess, spec.T_min, spec.T_max))
         if sim is not None:
@@ -494,14 +401,10 @@ class TrajectoryProblem:
         else:
             Xg, Xc, T_eff = profile(s), (profile(sc) if d else np.zeros((nx, 0))), T
         U = np.diff(Xg[self.model.n_phys:], axis=1) / (T_eff / N)
-        ulim = np.array([spec.mdot_rate_max, spec.alpha_rate_max, spec.psi_rate_max][:nu])
+        ulim = _rate_limits(spec, nu)
         U = np.clip(U, -ulim[:, None], ulim[:, None])
-        parts = [np.array([T_eff / self._Ts]), (Xg / self._xs[:, None]).ravel(order="F"),
-                 (U / self._us[:, None]).ravel(order="F"),
-                 (Xc / self._xs[:, None]).ravel(order="F")]
-        if nd:
-            parts.append(np.array([params.jetpack.D1, params.jetpack.D2]) / self._dscale)
-        return np.concatenate(parts)
+        D = [params.jetpack.D1, params.jetpack.D2] if lay.nd else ()
+        return lay.pack(T_eff, Xg, U, Xc, D)
 
     def _from_sim(self, sim: Any, t: np.ndarray) -> np.ndarray:
         names = self.model.state_names
@@ -611,20 +514,14 @@ class TrajectoryProblem:
 
     def _result(self, sol: Mapping[str, Any], st: Mapping[str, Any], wall: float,
                 params: Parameters, spec: OCPSpec, cd: CodesignSpec | None) -> OCPResult:
-        sh = self._shapes
-        nx, nu, N, d = sh["nx"], sh["nu"], sh["N"], sh["d"]
+        N = self.layout.N
         w = np.array(sol["x"]).ravel()
-        pv = np.concatenate([params.vector(), [0.0, 0.0, spec.heading_f]])
+        pv = nlp_parameters(params, spec, 0.0, 0.0)
         E, T, p_used = (np.array(v).ravel() for v in self._aux(w, pv))
         E, T = float(E[0]), float(T[0])
-        i = 1
-        X = w[i:i + nx * (N + 1)].reshape((nx, N + 1), order="F") * self._xs[:, None]
-        i += nx * (N + 1)
-        U = w[i:i + nu * N].reshape((nu, N), order="F") * self._us[:, None]
-        i += nu * N + nx * d * N
+        _, X, U, D = self.layout.unpack(w)
         design: dict[str, Any] = {}
-        if sh["nd"]:
-            D = w[i:i + 2] * self._dscale
+        if self.layout.nd:
             design = {"D1_m": float(D[0]), "D2_m": float(D[1]),
                       "n_nozzles": int(params.jetpack.n_nozzles)}
             active, sz = self._active_design(params, spec, cd, D)
