@@ -152,6 +152,34 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                    codesign: CodesignSpec | None = None) -> None:
     """Reject problems that cannot have a solution, naming the constraint that makes them
     impossible (decided from the steady states and the bounds before any solve)."""
+    _check_ranges(spec, tr)
+    _check_actuator_limits(params, spec)
+    _check_time(spec)
+    if codesign is not None:
+        # the flows, jet velocities and pump powers below depend on D1, D2, which the co-design
+        # chooses: judged at the start size they could reject a problem another size solves
+        _check_hose_length(params, spec)
+        return
+    b = _boundary(params, spec)
+    mdot_i = len(STATE_NAMES[spec.model])
+    m0, mf = float(b.guess0[mdot_i]), float(b.guessf[mdot_i])
+    what0 = "take-off flow (thrust = weight on the surface, Eq 3.50)" \
+        if spec.start == "surface_rest" else f"hover flow at z0 = {spec.z0:g} m (Eq 3.16)"
+    whatf = f"hover flow at z_f = {spec.z_f:g} m (Eq 3.16)" if spec.end == "hover" else \
+        f"cruise flow at {spec.v_f:g} m/s, z_f = {spec.z_f:g} m"
+    z0 = float(b.guess0[STATE_NAMES[spec.model].index("z")])
+    _check_end_flows(params, spec, ((m0, what0), (mf, whatf)))
+    _check_hose_length(params, spec)
+    _check_end_powers(params, spec, ((m0, z0, what0), (mf, spec.z_f, whatf)))
+    if spec.end == "hover" and spec.z_f > (spec.z0 if spec.start == "hover" else 0.0):
+        _check_climb(params, spec, m0, mf, what0)
+    _check_flow_ramp(spec, m0, mf)
+    if spec.model != "jetpack_1d":
+        _check_vectoring(spec, float(b.guessf[mdot_i + 1]))
+
+
+def _check_ranges(spec: OCPSpec, tr: Transcription | None) -> None:
+    """Empty ranges and boundary states outside them (no solve needed to see these)."""
     if tr is not None and tr.N < 2:
         raise InputError(f"[transcription] N = {tr.N}: at least 2 intervals are needed")
     if spec.T_min > spec.T_max:
@@ -168,7 +196,10 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                          f"{spec.z_min:g}")
     if spec.end == "cruise" and spec.model == "jetpack_1d":
         raise InputError("[ocp] end = 'cruise' needs model = 'jetpack_2d' or 'jetpack_3d'")
-    _check_actuator_limits(params, spec)
+
+
+def _check_time(spec: OCPSpec) -> None:
+    """Nothing to minimise in a fixed time, and a climb slower than v_max allows."""
     if spec.minimise == "time" and spec.T_min == spec.T_max:
         raise InputError(f"[ocp] minimise = 'time' with T_min_s = T_max_s = {spec.T_max:g}: the "
                          f"final time is fixed, there is nothing to minimise (IPOPT would return "
@@ -179,21 +210,13 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
                          f"|v| <= v_max_m_s = {spec.v_max:g} takes at least "
                          f"{abs(spec.z_f - z_start) / spec.v_max:.3g} s > T_max_s = "
                          f"{spec.T_max:g}")
-    if codesign is not None:
-        # the flows, jet velocities and pump powers below depend on D1, D2, which the co-design
-        # chooses: judged at the start size they could reject a problem another size solves
-        _check_hose_length(params, spec)
-        return
-    b = _boundary(params, spec)
-    M = models(params)
-    p = params.vector()
-    mdot_i = STATE_NAMES[spec.model].__len__()
-    m0, mf = float(b.guess0[mdot_i]), float(b.guessf[mdot_i])
-    what0 = "take-off flow (thrust = weight on the surface, Eq 3.50)" \
-        if spec.start == "surface_rest" else f"hover flow at z0 = {spec.z0:g} m (Eq 3.16)"
-    whatf = f"hover flow at z_f = {spec.z_f:g} m (Eq 3.16)" if spec.end == "hover" else \
-        f"cruise flow at {spec.v_f:g} m/s, z_f = {spec.z_f:g} m"
-    for m, what in ((m0, what0), (mf, whatf)):
+
+
+def _check_end_flows(params: Parameters, spec: OCPSpec,
+                     ends: tuple[tuple[float, str], ...]) -> None:
+    """The steady flows of the start and end states within the flow and jet-velocity limits."""
+    M, p = models(params), params.vector()
+    for m, what in ends:
         if m > spec.mdot_max:
             raise InputError(f"end state unreachable: the {what} is {m:.2f} kg/s > "
                              f"mdot_max_kg_s = {spec.mdot_max:g}")
@@ -205,25 +228,35 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
             raise InputError(f"end state unreachable: the {what} ({m:.2f} kg/s) needs a jet "
                              f"velocity of {vj:.2f} m/s > jet_velocity_max_m_s = "
                              f"{spec.jet_velocity_max:g}")
-    _check_hose_length(params, spec)
-    for m, z, what in ((m0, float(b.guess0[STATE_NAMES[spec.model].index("z")]), what0),
-                       (mf, spec.z_f, whatf)):
+
+
+def _check_end_powers(params: Parameters, spec: OCPSpec,
+                      ends: tuple[tuple[float, float, str], ...]) -> None:
+    """The pump power of the start and end flows (at their altitudes) within power_max."""
+    M, p = models(params), params.vector()
+    for m, z, what in ends:
         Pw = float(M.hydraulics(mdot=m, z=z, v_i=0, p=p)["P_hyd"])
         if Pw > spec.power_max:
             raise InputError(f"end state unreachable: the {what} ({m:.2f} kg/s) needs a pump "
                              f"power of {Pw:.0f} W > power_max_W = {spec.power_max:g}")
-    if spec.end == "hover" and spec.z_f > (spec.z0 if spec.start == "hover" else 0.0):
-        # climbing needs thrust above the final weight at some point
-        cap = spec.mdot_max
-        if np.isfinite(spec.jet_velocity_max):
-            A_jet = float(M.areas(p)[2])
-            cap = min(cap, spec.jet_velocity_max * params.env.rho * A_jet)
-        if cap <= mf * (1 + 1e-9):
-            raise InputError(f"end state unreachable: climbing to z_f = {spec.z_f:g} m needs a "
-                             f"flow above the hover flow {mf:.2f} kg/s, but the flow is capped at "
-                             f"{cap:.2f} kg/s (mdot_max_kg_s / jet_velocity_max_m_s)")
-        if codesign is None and spec.mdot_rate_max > 0:
-            _check_climb_time(params, spec, m0, cap, what0)
+
+
+def _check_climb(params: Parameters, spec: OCPSpec, m0: float, mf: float, what0: str) -> None:
+    """Climbing to a hover needs thrust above the final weight at some point, in time."""
+    cap = spec.mdot_max
+    if np.isfinite(spec.jet_velocity_max):
+        A_jet = float(models(params).areas(params.vector())[2])
+        cap = min(cap, spec.jet_velocity_max * params.env.rho * A_jet)
+    if cap <= mf * (1 + 1e-9):
+        raise InputError(f"end state unreachable: climbing to z_f = {spec.z_f:g} m needs a "
+                         f"flow above the hover flow {mf:.2f} kg/s, but the flow is capped at "
+                         f"{cap:.2f} kg/s (mdot_max_kg_s / jet_velocity_max_m_s)")
+    if spec.mdot_rate_max > 0:
+        _check_climb_time(params, spec, m0, cap, what0)
+
+
+def _check_flow_ramp(spec: OCPSpec, m0: float, mf: float) -> None:
+    """The flow can change from the start's to the end's within T_max at mdot_rate_max."""
     if spec.mdot_rate_max <= 0 and abs(mf - m0) > 0:
         raise InputError(f"end state unreachable: mdot_rate_max_kg_s2 = 0 but the flow must "
                          f"change from {m0:.2f} to {mf:.2f} kg/s")
@@ -233,14 +266,15 @@ def check_feasible(params: Parameters, spec: OCPSpec, tr: Transcription | None =
             raise InputError(f"end state unreachable: changing the flow from {m0:.2f} to "
                              f"{mf:.2f} kg/s at mdot_rate_max_kg_s2 = {spec.mdot_rate_max:g} "
                              f"takes {t_ramp:.2f} s > T_max_s = {spec.T_max:g}")
-    if spec.model != "jetpack_1d":
-        a_idx = mdot_i + 1
-        af = float(b.guessf[a_idx])
-        if abs(af) > spec.alpha_max:
-            raise InputError(f"end state unreachable: the cruise needs α = {math.degrees(af):.2f}"
-                             f"° > alpha_max_deg = {math.degrees(spec.alpha_max):g}")
-        if spec.end == "cruise" and spec.v_f > spec.v_max:
-            raise InputError(f"[ocp] v_f_m_s = {spec.v_f:g} > v_max_m_s = {spec.v_max:g}")
+
+
+def _check_vectoring(spec: OCPSpec, alpha_f: float) -> None:
+    """2D/3D: the end state's thrust angle within alpha_max, a cruise speed within v_max."""
+    if abs(alpha_f) > spec.alpha_max:
+        raise InputError(f"end state unreachable: the cruise needs α = {math.degrees(alpha_f):.2f}"
+                         f"° > alpha_max_deg = {math.degrees(spec.alpha_max):g}")
+    if spec.end == "cruise" and spec.v_f > spec.v_max:
+        raise InputError(f"[ocp] v_f_m_s = {spec.v_f:g} > v_max_m_s = {spec.v_max:g}")
 
 
 def _check_actuator_limits(params: Parameters, spec: OCPSpec) -> None:

@@ -117,8 +117,9 @@ class TrajectoryProblem:
 
     What may change between solves without a rebuild: every numeric field of :class:`OCPSpec`
     and :class:`CodesignSpec` (bounds, altitudes, limits, weights) and every numeric parameter
-    (``Parameters.vector()``). Structural fields (model, start, end, whether a jet-velocity path
-    limit exists, co-design on/off, the conventions) need a new problem.
+    (``Parameters.vector()``), and the objective (``minimise``, ``time_price``: its weights are
+    NLP parameters). Structural fields (model, start, end, whether a jet-velocity or pump-power
+    path limit exists, co-design on/off, the conventions) need a new problem.
     """
 
     def __init__(self, params: Parameters, spec: OCPSpec | None = None,
@@ -436,8 +437,8 @@ class TrajectoryProblem:
         if params.model != self.params.model:
             raise InputError("changed model conventions need a new TrajectoryProblem")
         if self._structure(spec, cd) != self._structure(self.spec, self.codesign):
-            raise InputError("the change is structural (model/start/end/path limit/co-design/"
-                             "objective type): build a new TrajectoryProblem")
+            raise InputError("the change is structural (model/start/end/path limit/co-design): "
+                             "build a new TrajectoryProblem")
         check_feasible(params, spec, self.tr, cd)
         bnd = self._bounds(params, spec, cd)
         args: dict[str, Any] = dict(lbx=bnd["lbx"], ubx=bnd["ubx"], lbg=bnd["lbg"],

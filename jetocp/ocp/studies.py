@@ -108,7 +108,6 @@ def _codesign_grid(params: Parameters, spec: OCPSpec, tr: Transcription, cd: Cod
     for n in cd.nozzles:
         pn = _codesign_start(params.override({"jetpack.n_nozzles": n}), cd)
         prob = None
-        prev = None
         for D1 in np.linspace(cd.D1_min, cd.D1_max, cd.grid_D1):
             for D2 in np.linspace(cd.D2_min, cd.D2_max, cd.grid_D2):
                 if bar is not None:
@@ -134,13 +133,11 @@ def _codesign_grid(params: Parameters, spec: OCPSpec, tr: Transcription, cd: Cod
                     row["status"] = f"rejected: {exc}"
                     rows.append(row)
                     continue
-                prev = r
                 row.update(status=r.status, energy_J=r.energy_J, final_time_s=r.final_time_s,
                            objective=r.objective)
                 rows.append(row)
                 if r.success and (best is None or r.objective < best["objective"]):
                     best = row
-        del prev
     return {"rows": rows, "best": best}
 
 
