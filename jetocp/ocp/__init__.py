@@ -1,5 +1,5 @@
-"""Trajectory optimisation: minimum-energy take-off, transitions and co-design (dissertation
-Chapter 6; docs/optimal_control.md).
+"""Trajectory optimisation: minimum-energy take-off, transitions and co-design
+(docs/optimal_control.md; the dissertation flies these manoeuvres with PID control only).
 
 Built on the free-flight model Functions of :mod:`jetocp.models` (the same ones the simulator
 uses), transcribed into one NLP and solved by IPOPT through CasADi with exact Hessians.

@@ -195,7 +195,8 @@ _CH5 = {c.quantity: c for c in sizing.CHAPTER5}
 @dataclass(frozen=True)
 class CodesignSpec(_Spec):
     """D1, D2 (and a list of nozzle counts) chosen with the trajectory, sized at the final hover
-    by the conditions of Sec 5.3 (SPEC §8)."""
+    by the primary and secondary conditions of dissertation Sec 5.3 (docs/optimal_control.md,
+    co-design)."""
 
     _table = "codesign"
     D1_min: float = _opt(0.08, "m", "smallest hose diameter", lo=1e-3, hi=1)

@@ -78,6 +78,15 @@ def shooting(f_aug: ca.Function, tr: Transcription, lay: Layout, Xs: Any, X: Any
     return [Rows("dynamics", ca.vec(gaps))], ca.sum2(q)
 
 
+def _lagrange(nodes: np.ndarray, j: int) -> np.poly1d:
+    """The Lagrange basis polynomial of node j: 1 there, 0 at the other nodes."""
+    lj = np.poly1d([1.0])
+    for r, t in enumerate(nodes):
+        if r != j:
+            lj = np.poly1d(np.convolve(lj, np.poly1d([1, -t])) / (nodes[j] - t))
+    return lj
+
+
 def collocation_coefficients(d: int, scheme: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(C, Dc, Bq) of degree d on τ = [0, collocation points]: C[r, j] the derivative at τ_j of
     the Lagrange polynomial of τ_r, Dc[r] its value at τ = 1 (continuity), Bq the quadrature
@@ -90,23 +99,12 @@ def collocation_coefficients(d: int, scheme: str) -> tuple[np.ndarray, np.ndarra
     C = np.zeros((d + 1, d + 1))
     Dc = np.zeros(d + 1)
     for j in range(d + 1):
-        pj = np.poly1d([1.0])
-        for r in range(d + 1):
-            if r != j:
-                pj = np.convolve(pj, np.poly1d([1, -tau[r]])) / (tau[j] - tau[r])
-        pj = np.poly1d(pj)
+        pj = _lagrange(tau, j)
         Dc[j] = pj(1.0)
         dp = np.polyder(pj)
         for r in range(d + 1):
             C[j, r] = dp(tau[r])
-    Bq = np.zeros(d)
-    for j in range(d):
-        lj = np.poly1d([1.0])
-        for r in range(d):
-            if r != j:
-                lj = np.poly1d(np.convolve(lj, np.poly1d([1, -tau[r + 1]]))
-                               / (tau[j + 1] - tau[r + 1]))
-        Bq[j] = np.polyint(lj)(1.0)
+    Bq = np.array([np.polyint(_lagrange(tau[1:], j))(1.0) for j in range(d)])
     return C, Dc, Bq
 
 
