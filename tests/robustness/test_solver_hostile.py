@@ -326,7 +326,9 @@ def test_ctrl_c_stops_ipopt_instead_of_a_retry(tmp_path):
     p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     assert p.stdout.readline().strip() == "solving"
-    while "IPOPT iterations" not in p.stderr.read(200):     # IPOPT is iterating
+    # IPOPT is iterating: its first progress line (a read of 200 characters waited for the second
+    # line, which may come only as the solve ends)
+    while "IPOPT iterations" not in p.stderr.readline():
         pass
     p.send_signal(signal.SIGINT)
     out, _ = p.communicate(timeout=120)
