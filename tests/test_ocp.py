@@ -31,7 +31,7 @@ def test_canonical_boundary_conditions_match_closed_forms(canonical):
     assert r.states["mdot"][0] == pytest.approx(math.sqrt(1000 * A2 * 9.81 * 77), rel=1e-7)
     m10 = 77 + 1.1 * 1000 * math.pi * 0.1 ** 2 / 4 * 10
     assert r.states["mdot"][-1] == pytest.approx(math.sqrt(1000 * A2 * 9.81 * m10), rel=1e-7)
-    assert r.states["mdot"][-1] == pytest.approx(56.1, abs=0.01)          # SPEC §7 run 2
+    assert r.states["mdot"][-1] == pytest.approx(56.1, abs=0.01)          # Run 2 (Model 2, Fig 6.7-6.8): ṁ -> 56.1 kg/s
     assert r.states["z"][-1] == pytest.approx(10.0, abs=1e-9)
     assert r.states["v_z"][[0, -1]] == pytest.approx([0, 0], abs=1e-9)
     # bounds hold at every node

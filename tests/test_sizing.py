@@ -71,7 +71,7 @@ def test_thesis_sweep_equals_appendix_b(thesis_sweep):
     np.testing.assert_allclose(r.data["pump_pressure_abs_Pa"], ref["P"] + 101325, rtol=1e-12)
     # Appendix B stores diameters as sqrt(4A/3.14), 3.14 for pi: its plot axes are 0.025 % off
     np.testing.assert_allclose(ref["Ar1"] / r.D1[:, None], math.sqrt(math.pi / 3.14), rtol=1e-12)
-    # under the thesis convention App. B's "thrust" is half the weight it hovers (SPEC §3)
+    # under the thesis convention App. B's "thrust" is half the weight it hovers (docs/differences.md #1)
     np.testing.assert_allclose(r.data["thrust_appB_N"] * 2, r.data["weight_N"], rtol=1e-12)
     np.testing.assert_allclose(r.data["thrust_N"], r.data["weight_N"], rtol=1e-12)
 
