@@ -251,6 +251,15 @@ def test_progress_in_a_log_is_plain_periodic_lines():
     assert lines[-1].startswith("batch x1000: 100% (1000/1000)")
 
 
+def _read_all(fd: int) -> str:
+    """Everything written to a pty so far: one read returns only what the first write left."""
+    import select
+    chunks = []
+    while select.select([fd], [], [], 0.5)[0]:
+        chunks.append(os.read(fd, 65536))
+    return b"".join(chunks).decode()
+
+
 def test_progress_on_a_terminal_is_a_redrawn_bar():
     master, slave = os.openpty()
     tty = os.fdopen(slave, "w")
@@ -259,7 +268,7 @@ def test_progress_on_a_terminal_is_a_redrawn_bar():
             for _ in range(50):
                 bar.update()
         tty.flush()
-        text = os.read(master, 65536).decode()
+        text = _read_all(master)
     finally:
         tty.close()
         os.close(master)

@@ -4,6 +4,7 @@ continuation, and memory estimated before a run or a batch."""
 from __future__ import annotations
 
 import json
+import os
 import re
 import resource
 import subprocess
@@ -191,9 +192,12 @@ def test_run_with_a_stiff_gain_and_a_1_s_horizon_finishes_within_5_s_of_cpu(tmp_
     # the issue's bound for a user-visible behaviour (76 s before); CPU time of the command,
     # so that the other jobs on a shared machine do not decide it
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    # the user's command, not the test suite's coverage tracer in it (~60 % slower)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("COVERAGE_")}
     p = subprocess.run([sys.executable, "-m", "jetocp.cli", "run", str(WORKING), "--set",
                         "jetpack.inputs.mdot.P=1e6", "--set", "simulation.t_end=1", "--out",
-                        str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+                        str(tmp_path / "o")], capture_output=True, text=True, timeout=120,
+                       env=env)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     assert p.returncode == 0, p.stderr
