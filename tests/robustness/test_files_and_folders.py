@@ -117,12 +117,12 @@ CASES: list[Case] = [
     Case("out is the filesystem root (batch)", ["batch", "{d}/mc.toml", "--out", "/"],
          ["filesystem root"], files={"mc.toml": BATCH_FILE, "base/m1.toml": M1}),
     # --- folders holding an input of the run ---------------------------------------------
-    Case("out is the scenario's folder", ["run", "{d}/work/m1.toml", "--out", "{d}/work"],
-         ["--out", "contains the input file", "m1.toml"], files={"work/m1.toml": M1},
-         after=intact({"work/m1.toml": M1})),
-    Case("out is the scenario's folder, relative", ["run", "work/m1.toml", "--out", "work"],
-         ["--out 'work'", "contains the input file 'work/m1.toml'"], files={"work/m1.toml": M1},
-         after=intact({"work/m1.toml": M1})),
+    Case("out is the scenario's folder", ["run", "{d}/proj/m1.toml", "--out", "{d}/proj"],
+         ["--out", "contains the input file", "m1.toml"], files={"proj/m1.toml": M1},
+         after=intact({"proj/m1.toml": M1})),
+    Case("out is the scenario's folder, relative", ["run", "proj/m1.toml", "--out", "proj"],
+         ["--out 'proj'", "contains the input file 'proj/m1.toml'"], files={"proj/m1.toml": M1},
+         after=intact({"proj/m1.toml": M1})),
     Case("out is an ancestor of the scenario", ["run", "{d}/a/b/m1.toml", "--out", "{d}/a"],
          ["contains the input file"], files={"a/b/m1.toml": M1},
          after=intact({"a/b/m1.toml": M1})),
@@ -166,9 +166,9 @@ CASES: list[Case] = [
          after=written("empty", "timeseries.csv")),
     Case("out is a new nested folder", SIZE + ["--out", "{d}/a/b/c"], ["wrote"], code=3,
          after=written("a/b/c", "result.json")),
-    Case("out next to the scenario", ["run", "{d}/work/m1.toml", "--out", "{d}/work/results"],
-         ["wrote"], code=0, files={"work/m1.toml": M1},
-         after=written("work/results", "timeseries.csv")),
+    Case("out next to the scenario", ["run", "{d}/proj/m1.toml", "--out", "{d}/proj/results"],
+         ["wrote"], code=0, files={"proj/m1.toml": M1},
+         after=written("proj/results", "timeseries.csv")),
 ]
 
 #: environment of a case ({d}: its folder)
