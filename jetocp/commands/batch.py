@@ -16,12 +16,12 @@ from __future__ import annotations
 import argparse
 import csv
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..checks import print_warnings
 from ..cli import add_set_option
 from ..errors import InputError
 from ..scenario import check_keys, load_toml, resolve_reference, scenario_name
@@ -225,10 +225,11 @@ def _report(res: Any, out: Path) -> None:
     w = res.summary()["warnings"]
     if w["total"]:
         codes = ", ".join(f"{k} {v}" for k, v in sorted(w["by_code"].items()))
-        print(
-            f"jetocp: warning: {w['samples_with_warnings']} of {N} samples have warnings "
-            f"({codes}); see the 'warnings' column of {out}/batch.csv",
-            file=sys.stderr,
+        print_warnings(
+            [
+                f"{w['samples_with_warnings']} of {N} samples have warnings ({codes}); "
+                f"see the 'warnings' column of {out}/batch.csv"
+            ]
         )
 
 

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
+from ..checks import print_warnings
 from ..cli import add_scenario_args
 
 
@@ -83,8 +83,7 @@ def run(args: argparse.Namespace) -> int:
     if ss:
         print(f"  {_steady_line(ss)}")
     print(f"wrote {out}/timeseries.csv, summary.json and figures")
-    for w in res.warnings:
-        print(f"jetocp: warning: {w['message']}", file=sys.stderr)
+    print_warnings(w["message"] for w in res.warnings)
     return 0
 
 
